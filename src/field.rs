@@ -1,0 +1,1 @@
+//! Threat field, Eq. 1 (SPEC §2). (Being written.)

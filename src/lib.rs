@@ -1,0 +1,16 @@
+//! # uavcoop
+//!
+//! A mission planner for teams of UAVs intercepting several targets in a field of radar
+//! threats, after Zhu, Sun & Zhou, "Cooperation Strategy of Unmanned Air Vehicles for Multitarget
+//! Interception", J. Guidance, Control, and Dynamics, 2005.
+//!
+//! The pipeline, one module per stage (see ARCHITECTURE.md):
+//! [`scenario`] → [`field`] → [`triangulation`] → [`graph`] → [`search`] → [`plan`] →
+//! [`assignment`] → [`trajectory`] → [`sim`] → [`export`].
+
+pub mod assignment;
+pub mod field;
+pub mod generate;
+pub mod geom;
+pub mod scenario;
+pub mod trajectory;

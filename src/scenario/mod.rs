@@ -1,0 +1,216 @@
+//! The validated scenario (SPEC §1, FORMATS.md "Scenario").
+//!
+//! A raw file (TOML or JSON) becomes a [`Scenario`] through one validation step ([`load`]).
+//! Past it, every number is finite, ids are distinct, speeds and turn radii are positive, weights
+//! and distances are non-negative, and every UAV, target and threat lies inside the region.
+//!
+//! [`Scenario`] serialises with the scenario file's own keys (`uav`, `target`, `threat`,
+//! `popup`), defaults filled and headings in radians: that is the `scenario` section of
+//! `plan.json` and `sim.json`.
+
+mod load;
+
+pub use load::{Format, RawScenario, ScenarioError, load_file, load_str};
+
+use crate::geom::Vec2;
+use serde::{Deserialize, Serialize};
+
+/// A mission scenario, validated. Build one with [`load_str`] / [`load_file`] (or
+/// [`Scenario::validate`] from a [`RawScenario`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Scenario {
+    /// Free-form name.
+    pub name: String,
+    /// The rectangular region of operation.
+    pub region: Region,
+    /// Gains of Eq. 2 and Eq. 3.
+    pub weights: Weights,
+    /// Planner parameters (SPEC §3, §4).
+    pub planner: PlannerParams,
+    /// Simulation parameters (SPEC §6).
+    pub simulation: SimParams,
+    /// The UAVs, in scenario order.
+    #[serde(rename = "uav")]
+    pub uavs: Vec<Uav>,
+    /// The targets, in scenario order.
+    #[serde(rename = "target")]
+    pub targets: Vec<Target>,
+    /// Threats known at t = 0, in scenario order.
+    #[serde(rename = "threat")]
+    pub threats: Vec<Threat>,
+    /// Pop-up threats, unknown at t = 0, in scenario order.
+    #[serde(rename = "popup")]
+    pub popups: Vec<Popup>,
+    /// True when the file gave no altitudes and distinct ones were assigned
+    /// ([`ALTITUDE_BASE`] + [`ALTITUDE_STEP`] × index). Not part of the file format: outputs
+    /// report it in their own `notes`.
+    #[serde(skip)]
+    pub altitudes_assigned: bool,
+}
+
+/// Base altitude (m) given to the first UAV when a scenario gives no altitudes.
+pub const ALTITUDE_BASE: f64 = 1000.0;
+/// Altitude separation (m) between consecutive UAVs when a scenario gives no altitudes.
+pub const ALTITUDE_STEP: f64 = 100.0;
+
+/// An axis-aligned rectangle, `min` < `max` componentwise (m).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Region {
+    /// South-west corner (m).
+    pub min: Vec2,
+    /// North-east corner (m).
+    pub max: Vec2,
+}
+
+impl Region {
+    /// The four corners, counter-clockwise from `min`: `min`, `(max.x, min.y)`, `max`, `(min.x, max.y)`.
+    pub fn corners(&self) -> [Vec2; 4] {
+        [
+            self.min,
+            Vec2::new(self.max.x, self.min.y),
+            self.max,
+            Vec2::new(self.min.x, self.max.y),
+        ]
+    }
+
+    /// Whether `p` lies in the closed rectangle.
+    pub fn contains(&self, p: Vec2) -> bool {
+        p.x >= self.min.x && p.x <= self.max.x && p.y >= self.min.y && p.y <= self.max.y
+    }
+
+    /// Width and height (m).
+    pub fn size(&self) -> Vec2 {
+        self.max - self.min
+    }
+}
+
+/// The gains `alpha` (risk) and `beta` (fuel) of Eq. 2 and Eq. 3; both ≥ 0.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Weights {
+    /// Weight of the threat cost.
+    pub alpha: f64,
+    /// Weight of the length cost.
+    pub beta: f64,
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Weights { alpha: 0.5, beta: 0.5 }
+    }
+}
+
+/// Planner parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlannerParams {
+    /// Minimum distance (m) of an eligible midpoint from its edge's threat endpoints (SPEC §3).
+    pub safe_distance: f64,
+    /// A triangle whose centroid is more exposed than a point at this distance (m) from one unit
+    /// threat is no-fly (SPEC §3); 0 disables no-fly triangles.
+    pub no_fly_radius: f64,
+    /// Which targets the force term of Eq. 3 sums over (SPEC §4).
+    pub force_over: ForceOver,
+}
+
+impl Default for PlannerParams {
+    fn default() -> Self {
+        PlannerParams { safe_distance: 0.0, no_fly_radius: 0.0, force_over: ForceOver::Assigned }
+    }
+}
+
+/// The two readings of the force term of Eq. 3 (SPEC §4).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ForceOver {
+    /// Sum `g(m(j))` over targets with at least one UAV (the default).
+    #[default]
+    Assigned,
+    /// Sum over all targets, `g(0)` for an unassigned one.
+    All,
+}
+
+/// What UAVs do after a target is destroyed (SPEC §6).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Reassign {
+    /// Reassign every flying UAV among the remaining targets (the default).
+    #[default]
+    All,
+    /// Keep the old targets.
+    None,
+}
+
+/// Simulation parameters (SPEC §6).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SimParams {
+    /// Integration step (s), > 0.
+    pub dt: f64,
+    /// Step of the recorded tracks (s), > 0.
+    pub sample_dt: f64,
+    /// The mission ends at this time (s), > 0.
+    pub time_limit: f64,
+    /// Reassignment policy after a target is destroyed.
+    pub reassign: Reassign,
+    /// Strikes needed to destroy a target, ≥ 1.
+    pub hits_required: u32,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        SimParams { dt: 0.5, sample_dt: 1.0, time_limit: 3600.0, reassign: Reassign::All, hits_required: 1 }
+    }
+}
+
+/// A UAV.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Uav {
+    /// Unique id (among UAVs).
+    pub id: String,
+    /// Initial position (m), inside the region.
+    pub position: Vec2,
+    /// Initial heading (rad).
+    pub heading: f64,
+    /// Constant speed `V` (m/s), > 0.
+    pub speed: f64,
+    /// Minimum turn radius `r_min` (m), > 0.
+    pub min_turn_radius: f64,
+    /// Constant flight altitude (m); pairwise distinct.
+    pub altitude: f64,
+    /// Pop-up threats within this distance (m) are detected; 0 = no sensing.
+    pub sensor_range: f64,
+}
+
+/// A target.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Target {
+    /// Unique id (among targets).
+    pub id: String,
+    /// Position (m), inside the region.
+    pub position: Vec2,
+}
+
+/// A known threat (a radar site).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Threat {
+    /// Position (m), inside the region.
+    pub position: Vec2,
+    /// Strength `s` of Eq. 1 (default 1), ≥ 0.
+    pub strength: f64,
+}
+
+/// A pop-up threat: unknown until detected (SPEC §6).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Popup {
+    /// Position (m), inside the region.
+    pub position: Vec2,
+    /// Strength (default 1), ≥ 0.
+    pub strength: f64,
+    /// Detection time (s); `None`: detected when a UAV comes within its `sensor_range`.
+    pub time: Option<f64>,
+}
+
+impl Popup {
+    /// The threat this pop-up becomes once detected.
+    pub fn threat(&self) -> Threat {
+        Threat { position: self.position, strength: self.strength }
+    }
+}
