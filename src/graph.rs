@@ -1,0 +1,414 @@
+//! The weighted waypoint graph (paper III.B, SPEC §3).
+//!
+//! Nodes are laid out as `[midpoints | starts | targets]`:
+//! - one **midpoint** node per *eligible* triangulation edge: an edge whose endpoints are both
+//!   region corners, or whose half length is at least `safe_distance`;
+//! - one **start** node per UAV and one **target** node per target, in scenario order.
+//!
+//! Node threat cost `mu_threat = J / J_max` (Eq. 1 normalised over the midpoint nodes); starts and
+//! targets have 0. A triangle whose centroid has `J > 1 / no_fly_radius^4` is **no-fly**.
+//! Edges: every pair of eligible midpoints of each triangle that is not no-fly; a start or target
+//! to every eligible midpoint of each triangle containing it (no-fly or not); a start and a target
+//! sharing a triangle to each other. Weights are Eq. 2:
+//! `W = alpha (mu_h + mu_t) / 2 + beta len / L_max`, `L_max` the longest edge of the graph.
+//!
+//! Cost: `O(E)` for the structure plus one threat-field evaluation per midpoint and per triangle
+//! centroid (the dominant term at scale, done in parallel by [`ThreatField::costs`]).
+//! The adjacency is stored compressed (CSR) for the searches of [`crate::search`].
+
+use crate::field::ThreatField;
+use crate::geom::Vec2;
+use crate::scenario::{PlannerParams, Weights};
+use crate::triangulation::{NONE, Triangulation};
+
+/// What a graph node stands for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NodeKind {
+    /// The midpoint of an eligible triangulation edge: a candidate waypoint.
+    Midpoint,
+    /// A UAV's start position.
+    Start,
+    /// A target.
+    Target,
+}
+
+/// An undirected graph edge.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Edge {
+    /// One end (node index).
+    pub a: u32,
+    /// The other end (node index).
+    pub b: u32,
+    /// Euclidean length (m).
+    pub length: f64,
+    /// Eq. 2 weight (dimensionless).
+    pub weight: f64,
+}
+
+/// The parameters of graph construction: SPEC §3's `safe_distance`, `no_fly_radius` and the gains.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GraphParams {
+    /// Gains of Eq. 2.
+    pub weights: Weights,
+    /// Eligibility distance (m).
+    pub safe_distance: f64,
+    /// No-fly radius (m); 0 disables no-fly triangles.
+    pub no_fly_radius: f64,
+}
+
+impl GraphParams {
+    /// From the scenario's tables.
+    pub fn new(weights: Weights, planner: &PlannerParams) -> Self {
+        GraphParams { weights, safe_distance: planner.safe_distance, no_fly_radius: planner.no_fly_radius }
+    }
+}
+
+/// The waypoint graph over one triangulation, for one set of starts and targets.
+#[derive(Clone, Debug)]
+pub struct Graph {
+    /// Node positions (m), `[midpoints | starts | targets]`.
+    pub positions: Vec<Vec2>,
+    /// Node threat costs `mu_threat` in [0, 1] (0 for starts and targets).
+    pub mu_threat: Vec<f64>,
+    /// Per midpoint node: the triangulation edge it is the midpoint of.
+    pub midpoint_edge: Vec<u32>,
+    /// Per midpoint node: the raw threat cost `J` (Eq. 1).
+    pub midpoint_j: Vec<f64>,
+    /// `J_max`: the largest `J` over midpoint nodes (0 if none).
+    pub j_max: f64,
+    /// Per triangulation edge: its midpoint node, or [`NONE`] if the edge is not eligible.
+    pub edge_node: Vec<u32>,
+    /// Per triangle: no-fly flag.
+    pub no_fly: Vec<bool>,
+    /// Per triangle: `J` at the centroid (empty when no-fly triangles are disabled).
+    pub centroid_j: Vec<f64>,
+    /// Per start: the triangles containing it (empty: outside the region, unreachable).
+    pub start_triangles: Vec<Vec<usize>>,
+    /// Per target: the triangles containing it.
+    pub target_triangles: Vec<Vec<usize>>,
+    /// All edges.
+    pub edges: Vec<Edge>,
+    /// `L_max`: the longest edge (m; 0 if no edges).
+    pub l_max: f64,
+    n_mid: usize,
+    n_start: usize,
+    n_target: usize,
+    offsets: Vec<u32>,
+    adjacency: Vec<(u32, f64)>,
+}
+
+impl Graph {
+    /// Build the graph of SPEC §3 over `tri`, with threat costs from `field`.
+    pub fn build(
+        tri: &Triangulation,
+        field: &ThreatField,
+        params: &GraphParams,
+        starts: &[Vec2],
+        targets: &[Vec2],
+    ) -> Graph {
+        Self::build_timed(tri, field, params, starts, targets).0
+    }
+
+    /// [`Graph::build`], also returning the wall time spent evaluating the threat field (s).
+    pub fn build_timed(
+        tri: &Triangulation,
+        field: &ThreatField,
+        params: &GraphParams,
+        starts: &[Vec2],
+        targets: &[Vec2],
+    ) -> (Graph, f64) {
+        let mut field_s = 0.0;
+        // Eligible midpoints.
+        let n_edges = tri.num_edges();
+        let mut edge_node = vec![NONE; n_edges];
+        let mut positions = Vec::with_capacity(n_edges + starts.len() + targets.len());
+        let mut midpoint_edge = Vec::with_capacity(n_edges);
+        for (e, slot) in edge_node.iter_mut().enumerate() {
+            let [u, v] = tri.edge(e);
+            let (pu, pv) = (tri.vertex(u), tri.vertex(v));
+            let eligible = (!tri.is_threat_vertex(u) && !tri.is_threat_vertex(v))
+                || 0.5 * pu.dist(pv) >= params.safe_distance;
+            if eligible {
+                *slot = positions.len() as u32;
+                positions.push(pu.midpoint(pv));
+                midpoint_edge.push(e as u32);
+            }
+        }
+        let n_mid = positions.len();
+
+        // Threat costs at midpoints and, for no-fly flags, at centroids.
+        let mut midpoint_j = vec![0.0; n_mid];
+        let clock = std::time::Instant::now();
+        field.costs(&positions, &mut midpoint_j);
+        field_s += clock.elapsed().as_secs_f64();
+        let j_max = midpoint_j.iter().copied().fold(0.0, f64::max);
+        let n_tri = tri.num_triangles();
+        let (no_fly, centroid_j) = if params.no_fly_radius > 0.0 {
+            let centroids: Vec<Vec2> = (0..n_tri)
+                .map(|t| {
+                    let [a, b, c] = tri.triangle_positions(t);
+                    Vec2::new((a.x + b.x + c.x) / 3.0, (a.y + b.y + c.y) / 3.0)
+                })
+                .collect();
+            let mut cj = vec![0.0; n_tri];
+            let clock = std::time::Instant::now();
+            field.costs(&centroids, &mut cj);
+            field_s += clock.elapsed().as_secs_f64();
+            let r2 = params.no_fly_radius * params.no_fly_radius;
+            let threshold = 1.0 / (r2 * r2);
+            (cj.iter().map(|&j| j > threshold).collect(), cj)
+        } else {
+            (vec![false; n_tri], Vec::new())
+        };
+
+        let mut mu_threat: Vec<f64> =
+            midpoint_j.iter().map(|&j| if j_max > 0.0 { j / j_max } else { 0.0 }).collect();
+        mu_threat.resize(n_mid + starts.len() + targets.len(), 0.0);
+        positions.extend_from_slice(starts);
+        positions.extend_from_slice(targets);
+
+        // Edges: (a, b) with a < b, lengths now, weights once L_max is known.
+        let mut edges: Vec<Edge> = Vec::with_capacity(3 * n_tri + 8 * (starts.len() + targets.len()));
+        let push = |edges: &mut Vec<Edge>, a: u32, b: u32, positions: &[Vec2]| {
+            let length = positions[a as usize].dist(positions[b as usize]);
+            edges.push(Edge { a, b, length, weight: 0.0 });
+        };
+        for t in 0..n_tri {
+            if no_fly[t] {
+                continue;
+            }
+            let m = tri.triangle_edges(t).map(|e| edge_node[e]);
+            for (i, j) in [(0, 1), (0, 2), (1, 2)] {
+                if m[i] != NONE && m[j] != NONE {
+                    push(&mut edges, m[i].min(m[j]), m[i].max(m[j]), &positions);
+                }
+            }
+        }
+        let locate = |p: Vec2| tri.locate(p).triangles().to_vec();
+        let start_triangles: Vec<Vec<usize>> = starts.iter().map(|&p| locate(p)).collect();
+        let target_triangles: Vec<Vec<usize>> = targets.iter().map(|&p| locate(p)).collect();
+        let mut near: Vec<u32> = Vec::with_capacity(16);
+        let eligible_of = |tris: &[usize], near: &mut Vec<u32>| {
+            near.clear();
+            for &t in tris {
+                near.extend(tri.triangle_edges(t).iter().map(|&e| edge_node[e]).filter(|&n| n != NONE));
+            }
+            near.sort_unstable();
+            near.dedup();
+        };
+        for (i, tris) in start_triangles.iter().chain(target_triangles.iter()).enumerate() {
+            let node = (n_mid + i) as u32;
+            eligible_of(tris, &mut near);
+            for &m in &near {
+                push(&mut edges, m, node, &positions);
+            }
+        }
+        for (i, st) in start_triangles.iter().enumerate() {
+            for (j, tt) in target_triangles.iter().enumerate() {
+                if st.iter().any(|t| tt.contains(t)) {
+                    let a = (n_mid + i) as u32;
+                    let b = (n_mid + starts.len() + j) as u32;
+                    push(&mut edges, a, b, &positions);
+                }
+            }
+        }
+
+        let l_max = edges.iter().map(|e| e.length).fold(0.0, f64::max);
+        let Weights { alpha, beta } = params.weights;
+        for e in &mut edges {
+            let threat = 0.5 * (mu_threat[e.a as usize] + mu_threat[e.b as usize]);
+            let length = if l_max > 0.0 { e.length / l_max } else { 0.0 };
+            e.weight = alpha * threat + beta * length;
+        }
+
+        let (offsets, adjacency) = csr(positions.len(), &edges);
+        let graph = Graph {
+            positions,
+            mu_threat,
+            midpoint_edge,
+            midpoint_j,
+            j_max,
+            edge_node,
+            no_fly,
+            centroid_j,
+            start_triangles,
+            target_triangles,
+            edges,
+            l_max,
+            n_mid,
+            n_start: starts.len(),
+            n_target: targets.len(),
+            offsets,
+            adjacency,
+        };
+        (graph, field_s)
+    }
+
+    /// Number of nodes.
+    pub fn num_nodes(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Number of midpoint nodes.
+    pub fn num_midpoints(&self) -> usize {
+        self.n_mid
+    }
+
+    /// Node index of start `i` (UAV `i`).
+    pub fn start_node(&self, i: usize) -> u32 {
+        debug_assert!(i < self.n_start);
+        (self.n_mid + i) as u32
+    }
+
+    /// Node index of target `j`.
+    pub fn target_node(&self, j: usize) -> u32 {
+        debug_assert!(j < self.n_target);
+        (self.n_mid + self.n_start + j) as u32
+    }
+
+    /// Number of start nodes.
+    pub fn num_starts(&self) -> usize {
+        self.n_start
+    }
+
+    /// Number of target nodes.
+    pub fn num_targets(&self) -> usize {
+        self.n_target
+    }
+
+    /// What node `n` stands for.
+    pub fn kind(&self, n: u32) -> NodeKind {
+        let n = n as usize;
+        if n < self.n_mid {
+            NodeKind::Midpoint
+        } else if n < self.n_mid + self.n_start {
+            NodeKind::Start
+        } else {
+            NodeKind::Target
+        }
+    }
+
+    /// Whether node `n` is a midpoint (the only nodes a path may pass through).
+    #[inline]
+    pub fn is_midpoint(&self, n: u32) -> bool {
+        (n as usize) < self.n_mid
+    }
+
+    /// Neighbours of `n` with the Eq. 2 weights of the edges to them.
+    #[inline]
+    pub fn neighbours(&self, n: u32) -> &[(u32, f64)] {
+        let (a, b) = (self.offsets[n as usize] as usize, self.offsets[n as usize + 1] as usize);
+        &self.adjacency[a..b]
+    }
+
+    /// The triangulation edge of midpoint node `n`.
+    pub fn midpoint_edge(&self, n: u32) -> usize {
+        self.midpoint_edge[n as usize] as usize
+    }
+}
+
+/// Compressed adjacency of an undirected edge list; neighbours in edge order.
+fn csr(n: usize, edges: &[Edge]) -> (Vec<u32>, Vec<(u32, f64)>) {
+    let mut offsets = vec![0u32; n + 1];
+    for e in edges {
+        offsets[e.a as usize + 1] += 1;
+        offsets[e.b as usize + 1] += 1;
+    }
+    for i in 0..n {
+        offsets[i + 1] += offsets[i];
+    }
+    let mut fill = offsets.clone();
+    let mut adjacency = vec![(0u32, 0.0f64); 2 * edges.len()];
+    for e in edges {
+        adjacency[fill[e.a as usize] as usize] = (e.b, e.weight);
+        fill[e.a as usize] += 1;
+        adjacency[fill[e.b as usize] as usize] = (e.a, e.weight);
+        fill[e.b as usize] += 1;
+    }
+    (offsets, adjacency)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{Region, Threat};
+
+    fn region() -> Region {
+        Region { min: Vec2::new(0.0, 0.0), max: Vec2::new(1000.0, 1000.0) }
+    }
+
+    fn params(safe: f64, no_fly: f64) -> GraphParams {
+        GraphParams { weights: Weights { alpha: 0.5, beta: 0.5 }, safe_distance: safe, no_fly_radius: no_fly }
+    }
+
+    fn threat(x: f64, y: f64) -> Threat {
+        Threat { position: Vec2::new(x, y), strength: 1.0 }
+    }
+
+    #[test]
+    fn zero_threats_every_edge_is_eligible_and_costs_vanish() {
+        let tri = Triangulation::new(&region(), &[]).unwrap();
+        let field = ThreatField::new(&[]);
+        let g = Graph::build(&tri, &field, &params(1e9, 100.0), &[Vec2::new(100.0, 500.0)], &[Vec2::new(900.0, 500.0)]);
+        // Corner-to-corner edges are eligible whatever the safe distance.
+        assert_eq!(g.num_midpoints(), 5);
+        assert_eq!(g.j_max, 0.0);
+        assert!(g.mu_threat.iter().all(|&m| m == 0.0));
+        assert!(g.no_fly.iter().all(|&f| !f));
+        // 2 triangles × 3 pairs, plus the start's and the target's 3 midpoints each (or 5 when on
+        // the diagonal), plus no start–target edge unless they share a triangle.
+        assert!(g.edges.len() >= 12);
+        assert!(g.edges.iter().all(|e| e.weight >= 0.0 && e.weight <= 0.5 + 1e-12));
+        assert!((g.l_max - g.edges.iter().map(|e| e.length).fold(0.0, f64::max)).abs() == 0.0);
+    }
+
+    #[test]
+    fn eligibility_follows_safe_distance_and_no_fly_removes_triangle_edges() {
+        let threats = [threat(500.0, 500.0)];
+        let tri = Triangulation::new(&region(), &threats).unwrap();
+        let field = ThreatField::new(&threats);
+        // Threat-to-corner edges have half-length ~353.6 m.
+        let g = Graph::build(&tri, &field, &params(400.0, 0.0), &[], &[]);
+        assert_eq!(g.num_midpoints(), 4, "only the four region sides");
+        let g = Graph::build(&tri, &field, &params(300.0, 0.0), &[], &[]);
+        assert_eq!(g.num_midpoints(), 8);
+        assert_eq!(g.edges.len(), 4 * 3);
+        // Centroids are 333.3 m from the threat: a 340 m radius makes all four no-fly.
+        let s = Vec2::new(500.0, 100.0);
+        let g = Graph::build(&tri, &field, &params(300.0, 340.0), &[s], &[]);
+        assert!(g.no_fly.iter().all(|&f| f));
+        // No midpoint–midpoint edges; the start still reaches its triangle's three midpoints.
+        assert_eq!(g.edges.len(), 3);
+        assert!(g.edges.iter().all(|e| e.b == g.start_node(0)));
+        let g = Graph::build(&tri, &field, &params(300.0, 330.0), &[], &[]);
+        assert!(g.no_fly.iter().all(|&f| !f));
+    }
+
+    #[test]
+    fn start_on_a_vertex_connects_to_every_triangle_around_it() {
+        let threats = [threat(500.0, 500.0)];
+        let tri = Triangulation::new(&region(), &threats).unwrap();
+        let field = ThreatField::new(&threats);
+        let g = Graph::build(&tri, &field, &params(0.0, 0.0), &[Vec2::new(500.0, 500.0)], &[Vec2::new(500.0, 0.0)]);
+        assert_eq!(g.start_triangles[0].len(), 4);
+        let from_start = g.neighbours(g.start_node(0)).len();
+        // All 8 midpoints, plus the target (which lies on the south side, in a shared triangle).
+        assert_eq!(from_start, 9);
+        assert_eq!(g.target_triangles[0].len(), 1);
+    }
+
+    #[test]
+    fn mu_threat_is_normalised_by_the_largest_midpoint_cost() {
+        let threats = [threat(300.0, 300.0), threat(700.0, 650.0), threat(700.0, 650.0)];
+        let tri = Triangulation::new(&region(), &threats).unwrap();
+        let field = ThreatField::new(&threats);
+        let g = Graph::build(&tri, &field, &params(0.0, 0.0), &[], &[]);
+        let max = g.mu_threat.iter().copied().fold(0.0, f64::max);
+        assert!((max - 1.0).abs() < 1e-15);
+        for (k, &j) in g.midpoint_j.iter().enumerate() {
+            let direct = crate::field::threat_cost_direct(&threats, g.positions[k]);
+            assert!((j - direct).abs() <= 1e-6 * direct);
+        }
+    }
+}

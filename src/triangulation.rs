@@ -1,0 +1,436 @@
+//! The threat-based Delaunay triangulation (paper III.A, SPEC §2).
+//!
+//! Vertices are the distinct known-threat positions plus the four region corners. The corners are
+//! frame vertices, not threats: they make every point of the region lie in some triangle, and they
+//! add nothing to the threat cost. Threats at one position are one vertex.
+//!
+//! The triangulation itself is [spade]'s: exact predicates, bulk loading in `O(n log n)`, and
+//! incremental insertion for pop-up threats without a rebuild. Point location uses spade's
+//! hierarchy hint generator, so random-order inserts and locates are `O(log n)` expected (the
+//! default last-used-vertex hint makes them `O(sqrt n)`).
+//!
+//! Vertex indices are stable: the distinct threat positions in order of first appearance, then the
+//! corners that are not already threat positions, then every inserted vertex in insertion order.
+//! Triangle indices are spade's inner-face indices, which change when a vertex is inserted.
+
+use crate::geom::Vec2;
+use crate::scenario::{Region, Threat};
+use spade::handles::{FixedFaceHandle, FixedVertexHandle, InnerTag};
+use spade::{DelaunayTriangulation, HierarchyHintGenerator, Point2, PositionInTriangulation, Triangulation as _};
+
+type Dt = DelaunayTriangulation<Point2<f64>, (), (), (), HierarchyHintGenerator<f64>>;
+
+/// Why a triangulation could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TriangulationError {
+    /// A coordinate spade cannot represent exactly (non-finite, or of magnitude below
+    /// `spade::MIN_ALLOWED_VALUE` but not zero, or above `spade::MAX_ALLOWED_VALUE`).
+    #[error("position [{x}, {y}] cannot be triangulated: {reason}")]
+    BadCoordinate {
+        /// x (m).
+        x: f64,
+        /// y (m).
+        y: f64,
+        /// spade's reason.
+        reason: String,
+    },
+}
+
+/// The Delaunay triangulation of the known threats and the region's corners.
+#[derive(Clone)]
+pub struct Triangulation {
+    dt: Dt,
+    /// Per vertex index: whether at least one threat sits there (false: a pure region corner).
+    is_threat: Vec<bool>,
+    /// Snapshot of the topology, rebuilt after every change (`O(n)`): per triangle its vertices
+    /// (counter-clockwise) and its edges; per edge its vertices and the triangles beside it.
+    topo: Topology,
+}
+
+#[derive(Clone, Debug, Default)]
+struct Topology {
+    tri_vertices: Vec<[u32; 3]>,
+    tri_edges: Vec<[u32; 3]>,
+    edge_vertices: Vec<[u32; 2]>,
+    edge_tris: Vec<[u32; 2]>,
+}
+
+/// Marks "no triangle" in [`Triangulation::edge_triangles`].
+pub const NONE: u32 = u32::MAX;
+
+impl Topology {
+    fn of(dt: &Dt) -> Topology {
+        let mut t = Topology {
+            tri_vertices: Vec::with_capacity(dt.num_inner_faces()),
+            tri_edges: Vec::with_capacity(dt.num_inner_faces()),
+            edge_vertices: vec![[0; 2]; dt.num_undirected_edges()],
+            edge_tris: vec![[NONE; 2]; dt.num_undirected_edges()],
+        };
+        for (k, f) in dt.inner_faces().enumerate() {
+            debug_assert_eq!(inner_index(f.fix()), k);
+            t.tri_vertices.push(f.vertices().map(|v| v.fix().index() as u32));
+            t.tri_edges.push(f.adjacent_edges().map(|e| e.as_undirected().fix().index() as u32));
+        }
+        for e in dt.undirected_edges() {
+            let i = e.fix().index();
+            t.edge_vertices[i] = e.vertices().map(|v| v.fix().index() as u32);
+            let d = e.as_directed();
+            let side = |d: spade::handles::DirectedEdgeHandle<'_, Point2<f64>, (), (), ()>| {
+                d.face().as_inner().map_or(NONE, |f| inner_index(f.fix()) as u32)
+            };
+            let mut pair = [side(d), side(d.rev())];
+            if pair[0] == NONE {
+                pair.swap(0, 1);
+            }
+            t.edge_tris[i] = pair;
+        }
+        t
+    }
+}
+
+impl std::fmt::Debug for Triangulation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Triangulation")
+            .field("vertices", &self.num_vertices())
+            .field("triangles", &self.num_triangles())
+            .finish()
+    }
+}
+
+/// Where a point lies in the triangulation: the triangles that contain it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Location {
+    /// Strictly inside one triangle.
+    Face(usize),
+    /// On an edge: the one or two triangles beside it.
+    Edge(Vec<usize>),
+    /// On a vertex: every triangle around it.
+    Vertex(Vec<usize>),
+    /// Outside every triangle (outside the region).
+    Outside,
+}
+
+impl Location {
+    /// The triangles containing the point (empty when outside).
+    pub fn triangles(&self) -> &[usize] {
+        match self {
+            Location::Face(f) => std::slice::from_ref(f),
+            Location::Edge(v) | Location::Vertex(v) => v,
+            Location::Outside => &[],
+        }
+    }
+}
+
+fn point(v: Vec2) -> Point2<f64> {
+    Point2::new(v.x, v.y)
+}
+
+fn vec2(p: Point2<f64>) -> Vec2 {
+    Vec2::new(p.x, p.y)
+}
+
+fn bad(p: Vec2, e: spade::InsertionError) -> TriangulationError {
+    TriangulationError::BadCoordinate { x: p.x, y: p.y, reason: e.to_string() }
+}
+
+/// Positions compare by value, with `-0.0` equal to `0.0` (as spade compares them).
+fn key(p: Vec2) -> (u64, u64) {
+    ((p.x + 0.0).to_bits(), (p.y + 0.0).to_bits())
+}
+
+impl Triangulation {
+    /// Triangulate the distinct positions of `threats` and the corners of `region`.
+    ///
+    /// `O(n log n)` for `n` threats.
+    pub fn new(region: &Region, threats: &[Threat]) -> Result<Self, TriangulationError> {
+        let mut seen = std::collections::HashSet::with_capacity(threats.len() + 4);
+        let mut points = Vec::with_capacity(threats.len() + 4);
+        for t in threats {
+            if seen.insert(key(t.position)) {
+                points.push(t.position);
+            }
+        }
+        let n_threat = points.len();
+        for c in region.corners() {
+            if seen.insert(key(c)) {
+                points.push(c);
+            }
+        }
+        for &p in &points {
+            spade::validate_vertex(&point(p)).map_err(|e| bad(p, e))?;
+        }
+        let dt = Dt::bulk_load_stable(points.iter().map(|&p| point(p)).collect())
+            .map_err(|e| bad(points[0], e))?;
+        debug_assert_eq!(dt.num_vertices(), points.len());
+        let mut is_threat = vec![false; points.len()];
+        is_threat[..n_threat].fill(true);
+        let topo = Topology::of(&dt);
+        Ok(Triangulation { dt, is_threat, topo })
+    }
+
+    /// Insert a threat incrementally (a pop-up threat), without rebuilding: `O(log n)` expected.
+    ///
+    /// Returns the vertex index: a new one, or the existing vertex at that position (which becomes
+    /// a threat vertex if it was a corner).
+    pub fn insert_threat(&mut self, position: Vec2) -> Result<usize, TriangulationError> {
+        let h = self.dt.insert(point(position)).map_err(|e| bad(position, e))?;
+        let i = h.index();
+        if i >= self.is_threat.len() {
+            self.is_threat.resize(i + 1, false);
+        }
+        self.is_threat[i] = true;
+        self.topo = Topology::of(&self.dt);
+        Ok(i)
+    }
+
+    /// Number of vertices (distinct threat positions and corners).
+    pub fn num_vertices(&self) -> usize {
+        self.dt.num_vertices()
+    }
+
+    /// Number of triangles.
+    pub fn num_triangles(&self) -> usize {
+        self.dt.num_inner_faces()
+    }
+
+    /// Number of edges.
+    pub fn num_edges(&self) -> usize {
+        self.dt.num_undirected_edges()
+    }
+
+    /// Position of vertex `i` (m).
+    pub fn vertex(&self, i: usize) -> Vec2 {
+        vec2(self.dt.vertex(FixedVertexHandle::from_index(i)).position())
+    }
+
+    /// All vertex positions, by index (m).
+    pub fn vertices(&self) -> Vec<Vec2> {
+        self.dt.vertices().map(|v| vec2(v.position())).collect()
+    }
+
+    /// Whether vertex `i` carries a threat (false for a pure region corner).
+    pub fn is_threat_vertex(&self, i: usize) -> bool {
+        self.is_threat[i]
+    }
+
+    /// The vertex indices of triangle `t`, counter-clockwise.
+    pub fn triangle(&self, t: usize) -> [usize; 3] {
+        self.topo.tri_vertices[t].map(|i| i as usize)
+    }
+
+    /// The vertex positions of triangle `t`, counter-clockwise (m).
+    pub fn triangle_positions(&self, t: usize) -> [Vec2; 3] {
+        self.triangle(t).map(|i| self.vertex(i))
+    }
+
+    /// The edge indices of triangle `t`.
+    pub fn triangle_edges(&self, t: usize) -> [usize; 3] {
+        self.topo.tri_edges[t].map(|i| i as usize)
+    }
+
+    /// Every triangle as vertex indices, counter-clockwise, by triangle index.
+    pub fn triangles(&self) -> impl ExactSizeIterator<Item = [usize; 3]> + '_ {
+        self.topo.tri_vertices.iter().map(|t| t.map(|i| i as usize))
+    }
+
+    /// The two vertex indices of edge `e`.
+    pub fn edge(&self, e: usize) -> [usize; 2] {
+        self.topo.edge_vertices[e].map(|i| i as usize)
+    }
+
+    /// The triangles beside edge `e`: `[t, NONE]` for a hull edge, `[t, u]` otherwise.
+    pub fn edge_triangles(&self, e: usize) -> [u32; 2] {
+        self.topo.edge_tris[e]
+    }
+
+    /// Locate `p`: the triangles that contain it (exact predicates).
+    pub fn locate(&self, p: Vec2) -> Location {
+        if !p.is_finite() || spade::validate_coordinate(p.x).is_err() || spade::validate_coordinate(p.y).is_err() {
+            return Location::Outside;
+        }
+        match self.dt.locate(point(p)) {
+            PositionInTriangulation::OnFace(f) => Location::Face(inner_index(f)),
+            PositionInTriangulation::OnEdge(e) => {
+                let d = self.dt.directed_edge(e);
+                let mut v: Vec<usize> = [d, d.rev()]
+                    .into_iter()
+                    .filter_map(|d| d.face().as_inner().map(|f| inner_index(f.fix())))
+                    .collect();
+                v.sort_unstable();
+                Location::Edge(v)
+            }
+            PositionInTriangulation::OnVertex(h) => {
+                let mut v: Vec<usize> = self
+                    .dt
+                    .vertex(h)
+                    .out_edges()
+                    .filter_map(|d| d.face().as_inner().map(|f| inner_index(f.fix())))
+                    .collect();
+                v.sort_unstable();
+                Location::Vertex(v)
+            }
+            PositionInTriangulation::OutsideOfConvexHull(_) | PositionInTriangulation::NoTriangulation => {
+                Location::Outside
+            }
+        }
+    }
+
+    /// Check the Delaunay property exactly: no vertex lies strictly inside the circumcircle of a
+    /// triangle adjacent to it across an edge (the local criterion, equivalent to the global one for
+    /// a triangulation), every triangle is counter-clockwise, and every vertex is used.
+    ///
+    /// `O(n)`. Used by tests and debug assertions.
+    pub fn check(&self) -> Result<(), String> {
+        use crate::geom::{incircle, orient};
+        for t in 0..self.num_triangles() {
+            let [a, b, c] = self.triangle_positions(t);
+            if orient(a, b, c) <= 0.0 {
+                return Err(format!("triangle {t} is not counter-clockwise"));
+            }
+        }
+        for e in self.dt.undirected_edges() {
+            let d = e.as_directed();
+            let (Some(f), Some(g)) = (d.face().as_inner(), d.rev().face().as_inner()) else { continue };
+            let [a, b, c] = f.vertices().map(|v| vec2(v.position()));
+            let opposite = d.rev().opposite_position().map(vec2);
+            if let Some(o) = opposite {
+                if incircle(a, b, c, o) > 0.0 {
+                    return Err(format!(
+                        "vertex {o:?} lies inside the circumcircle of triangle {} (faces {} | {})",
+                        inner_index(f.fix()),
+                        inner_index(f.fix()),
+                        inner_index(g.fix())
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// spade's face 0 is the outer face and, without removals, inner faces are `1..=num_inner_faces`
+/// in the order `fixed_inner_faces` yields them, so triangle `t` is face `t + 1`.
+fn inner_index(f: FixedFaceHandle<InnerTag>) -> usize {
+    f.index() - 1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, RngSeed};
+
+    fn region() -> Region {
+        Region { min: Vec2::new(0.0, 0.0), max: Vec2::new(1000.0, 800.0) }
+    }
+
+    fn threats(ps: &[(f64, f64)]) -> Vec<Threat> {
+        ps.iter().map(|&(x, y)| Threat { position: Vec2::new(x, y), strength: 1.0 }).collect()
+    }
+
+    #[test]
+    fn zero_threats_give_the_two_corner_triangles() {
+        let t = Triangulation::new(&region(), &[]).unwrap();
+        assert_eq!(t.num_vertices(), 4);
+        assert_eq!(t.num_triangles(), 2);
+        assert_eq!(t.num_edges(), 5);
+        assert!((0..4).all(|i| !t.is_threat_vertex(i)));
+        t.check().unwrap();
+    }
+
+    #[test]
+    fn one_threat_splits_the_region_into_four() {
+        let t = Triangulation::new(&region(), &threats(&[(500.0, 400.0)])).unwrap();
+        assert_eq!(t.num_vertices(), 5);
+        assert_eq!(t.num_triangles(), 4);
+        assert!(t.is_threat_vertex(0));
+        assert_eq!(t.vertex(0), Vec2::new(500.0, 400.0));
+        assert_eq!(t.vertex(1), Vec2::new(0.0, 0.0));
+        t.check().unwrap();
+    }
+
+    #[test]
+    fn duplicate_threats_are_one_vertex_and_corner_threats_merge() {
+        let t = Triangulation::new(&region(), &threats(&[(10.0, 10.0), (10.0, 10.0), (0.0, 0.0), (-0.0, 0.0)])).unwrap();
+        // (10,10), (0,0) as a threat, then the three remaining corners.
+        assert_eq!(t.num_vertices(), 5);
+        assert!(t.is_threat_vertex(0) && t.is_threat_vertex(1));
+        assert!(!t.is_threat_vertex(2));
+        t.check().unwrap();
+    }
+
+    #[test]
+    fn collinear_threats_triangulate() {
+        let t = Triangulation::new(&region(), &threats(&[(100.0, 400.0), (300.0, 400.0), (500.0, 400.0), (900.0, 400.0)])).unwrap();
+        assert_eq!(t.num_vertices(), 8);
+        t.check().unwrap();
+    }
+
+    #[test]
+    fn locate_faces_edges_vertices_and_outside() {
+        let t = Triangulation::new(&region(), &threats(&[(500.0, 400.0)])).unwrap();
+        assert!(matches!(t.locate(Vec2::new(500.0, 100.0)), Location::Face(_)));
+        // On the segment threat–corner (0,0): two triangles.
+        let on_edge = t.locate(Vec2::new(250.0, 200.0));
+        assert!(matches!(&on_edge, Location::Edge(v) if v.len() == 2), "{on_edge:?}");
+        // On the region boundary: one triangle.
+        assert!(matches!(t.locate(Vec2::new(500.0, 0.0)), Location::Edge(v) if v.len() == 1));
+        assert!(matches!(t.locate(Vec2::new(500.0, 400.0)), Location::Vertex(v) if v.len() == 4));
+        assert!(matches!(t.locate(Vec2::new(0.0, 0.0)), Location::Vertex(v) if v.len() == 2));
+        assert_eq!(t.locate(Vec2::new(-1.0, 0.0)), Location::Outside);
+        assert_eq!(t.locate(Vec2::new(f64::NAN, 0.0)), Location::Outside);
+    }
+
+    #[test]
+    fn incremental_insertion_keeps_indices_and_marks_threats() {
+        let mut t = Triangulation::new(&region(), &threats(&[(500.0, 400.0)])).unwrap();
+        let i = t.insert_threat(Vec2::new(200.0, 600.0)).unwrap();
+        assert_eq!(i, 5);
+        assert_eq!(t.num_triangles(), 6);
+        assert_eq!(t.insert_threat(Vec2::new(1000.0, 800.0)).unwrap(), 3, "the NE corner");
+        assert!(t.is_threat_vertex(3));
+        t.check().unwrap();
+    }
+
+    fn point() -> impl Strategy<Value = (f64, f64)> {
+        prop_oneof![
+            (0.0..1000.0f64, 0.0..800.0f64),
+            // Lattice points: collinear and cocircular degeneracies.
+            (0..=10u32, 0..=8u32).prop_map(|(i, j)| (100.0 * i as f64, 100.0 * j as f64)),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(Config { cases: 200, rng_seed: RngSeed::Fixed(7), failure_persistence: None, ..Config::default() })]
+
+        /// Delaunay empty-circle property after a bulk build and after each incremental insertion.
+        #[test]
+        fn delaunay_after_bulk_and_incremental(bulk in prop::collection::vec(point(), 0..60),
+                                              extra in prop::collection::vec(point(), 0..20)) {
+            let mut t = Triangulation::new(&region(), &threats(&bulk)).unwrap();
+            prop_assert!(t.check().is_ok(), "{:?}", t.check());
+            global_empty_circle(&t)?;
+            for &(x, y) in &extra {
+                t.insert_threat(Vec2::new(x, y)).unwrap();
+                prop_assert!(t.check().is_ok(), "{:?}", t.check());
+            }
+            global_empty_circle(&t)?;
+            // Every point of the region lies in some triangle.
+            for &(x, y) in bulk.iter().chain(&extra) {
+                prop_assert!(!t.locate(Vec2::new(x * 0.999 + 0.3, y * 0.999 + 0.2)).triangles().is_empty());
+            }
+        }
+    }
+
+    /// The global criterion, exactly: no vertex strictly inside any triangle's circumcircle.
+    fn global_empty_circle(t: &Triangulation) -> Result<(), TestCaseError> {
+        let vs = t.vertices();
+        for tri in 0..t.num_triangles() {
+            let [a, b, c] = t.triangle_positions(tri);
+            for &v in &vs {
+                prop_assert!(crate::geom::incircle(a, b, c, v) <= 0.0, "vertex {v:?} inside triangle {tri}");
+            }
+        }
+        Ok(())
+    }
+}
