@@ -9,6 +9,7 @@
 //! [`assignment`] → [`trajectory`] → [`sim`] → [`export`].
 
 pub mod assignment;
+pub mod export;
 pub mod field;
 pub mod generate;
 pub mod geom;

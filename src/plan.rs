@@ -65,7 +65,7 @@ impl Costs {
         i * self.n_targets + j
     }
 
-    /// One row of a matrix as a `Vec` of rows (for output).
+    /// A row-major matrix of this shape as a `Vec` of rows (for output).
     pub fn rows(&self, m: &[Option<f64>]) -> Vec<Vec<Option<f64>>> {
         m.chunks(self.n_targets.max(1)).map(<[_]>::to_vec).collect()
     }
@@ -206,4 +206,38 @@ pub fn pair_path(g: &Graph, nodes: &[u32], weight: f64) -> PairPath {
     let waypoints = nodes[1..nodes.len() - 1].to_vec();
     debug_assert!(waypoints.iter().all(|&w| g.is_midpoint(w)));
     PairPath { waypoints, weight, threat, length }
+}
+
+/// Why a plan could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    /// The triangulation refused a position.
+    #[error(transparent)]
+    Triangulation(#[from] TriangulationError),
+}
+
+/// The t = 0 plan of a scenario: triangulation, graph, paths and costs (and, as the later stages
+/// land, the assignment and the trajectories).
+#[derive(Clone, Debug)]
+pub struct MissionPlan {
+    /// The scenario as understood.
+    pub scenario: Scenario,
+    /// Triangulation and threat field.
+    pub planner: Planner,
+    /// Graph, paths and costs.
+    pub paths: PathSet,
+    /// Stage times (s).
+    pub timings: Timings,
+}
+
+/// Plan a scenario's t = 0 decision.
+pub fn plan_scenario(s: &Scenario) -> Result<MissionPlan, PlanError> {
+    let clock = Instant::now();
+    let mut planner = Planner::for_scenario(s)?;
+    let starts: Vec<Vec2> = s.uavs.iter().map(|u| u.position).collect();
+    let targets: Vec<Vec2> = s.targets.iter().map(|t| t.position).collect();
+    let paths = planner.paths(&starts, &targets);
+    let mut timings = planner.timings;
+    timings.total = clock.elapsed().as_secs_f64();
+    Ok(MissionPlan { scenario: s.clone(), planner, paths, timings })
 }

@@ -1,0 +1,96 @@
+//! Command-line interface: raw flags → validated settings → library calls → files.
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use std::path::{Path, PathBuf};
+use uavcoop::export::{self, json};
+use uavcoop::scenario::{self, Format, Scenario, ScenarioError};
+
+/// The paper's mission (SPEC §8), the default input of every command.
+const PAPER_SCENARIO: &str = include_str!("../scenarios/paper.toml");
+
+#[derive(Parser, Debug)]
+#[command(name = "uavcoop", version, about = "Cooperative UAV mission planner (Zhu, Sun & Zhou, JGCD 2005)")]
+struct Cli {
+    /// Print nothing but errors.
+    #[arg(long, short, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Plan the t = 0 decision: triangulation, graph, optimal paths, costs → DIR/plan.json.
+    Plan {
+        /// Scenario file (TOML, or JSON by extension); default: the built-in paper mission.
+        scenario: Option<PathBuf>,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+}
+
+/// A failure, classified for the exit code.
+enum Failure {
+    /// Bad input (exit 2).
+    Input(anyhow::Error),
+    /// Anything else (exit 1).
+    Internal(anyhow::Error),
+}
+
+impl From<anyhow::Error> for Failure {
+    fn from(e: anyhow::Error) -> Self {
+        Failure::Internal(e)
+    }
+}
+
+/// Run the command line; returns the exit code.
+pub fn main() -> i32 {
+    let cli = Cli::parse();
+    match run(&cli) {
+        Ok(()) => 0,
+        Err(Failure::Input(e)) => {
+            eprintln!("error: {e:#}");
+            2
+        }
+        Err(Failure::Internal(e)) => {
+            eprintln!("internal error: {e:#}");
+            1
+        }
+    }
+}
+
+fn run(cli: &Cli) -> Result<(), Failure> {
+    match &cli.command {
+        Command::Plan { scenario, out } => {
+            let s = load(scenario.as_deref())?;
+            let plan = uavcoop::plan::plan_scenario(&s).map_err(|e| Failure::Input(e.into()))?;
+            let doc = json::PlanDoc::new(&plan);
+            let files = vec![("plan.json".to_string(), json::to_bytes(&doc))];
+            export::write_all(out, &files).with_context(|| format!("writing {}", out.display()))?;
+            if !cli.quiet {
+                println!(
+                    "{}: {} threats, {} triangles, {} graph nodes; {} of {} pairs reachable",
+                    s.name,
+                    s.threats.len(),
+                    plan.planner.triangulation.num_triangles(),
+                    plan.paths.graph.num_nodes(),
+                    plan.paths.paths.iter().filter(|p| p.is_some()).count(),
+                    plan.paths.paths.len()
+                );
+                println!("wrote {}", out.join("plan.json").display());
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Load the scenario at `path`, or the built-in paper mission.
+fn load(path: Option<&Path>) -> Result<Scenario, Failure> {
+    let r: Result<Scenario, ScenarioError> = match path {
+        Some(p) => scenario::load_file(p),
+        None => scenario::load_str(PAPER_SCENARIO, Format::Toml),
+    };
+    r.map_err(|e| Failure::Input(e.into()))
+}
