@@ -137,7 +137,7 @@ impl Planner {
         let clock = Instant::now();
         let field = ThreatField::new(threats);
         let t_field = clock.elapsed().as_secs_f64();
-        let timings = Timings { triangulation: t_tri, threat_field: t_field, ..Timings::default() };
+        let timings = Timings { triangulation: t_tri, threat_field: t_field, total: t_tri + t_field, ..Timings::default() };
         Ok(Planner { region, params, triangulation, field, timings })
     }
 
@@ -148,8 +148,13 @@ impl Planner {
 
     /// Add a (pop-up) threat: incremental insertion into the triangulation and the field.
     pub fn insert_threat(&mut self, threat: Threat) -> Result<(), TriangulationError> {
+        let clock = Instant::now();
         self.triangulation.insert_threat(threat.position)?;
+        let t_tri = clock.elapsed().as_secs_f64();
         self.field.insert(threat);
+        self.timings.triangulation += t_tri;
+        self.timings.threat_field += clock.elapsed().as_secs_f64() - t_tri;
+        self.timings.total += clock.elapsed().as_secs_f64();
         Ok(())
     }
 

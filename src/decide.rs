@@ -1,0 +1,175 @@
+//! One decision of a mission (SPEC §4–§6): from the current state (known threats, the poses of
+//! the UAVs still flying, the targets still alive) to one route per UAV.
+//!
+//! paths ([`Planner::paths`]) → assignment (Eq. 3–4, [`crate::assignment`]) or the UAVs'
+//! current targets → waypoint headings and trajectories (Eq. 5–9, [`crate::trajectory`]).
+//! The t = 0 plan, every replan after a pop-up threat and every reassignment after a strike are
+//! all this one function, so a recorded state recomputes the same decision from scratch.
+
+use crate::assignment::{self, AssignError, Assignment, PairCost, Problem, Solver};
+use crate::geom::{Pose, Vec2};
+use crate::plan::{PathSet, Planner, Timings};
+use crate::scenario::Scenario;
+use crate::trajectory::{self, Quality, Trajectory, Waypoint};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// A UAV taking part in a decision.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Agent {
+    /// Index in `scenario.uavs`.
+    pub uav: usize,
+    /// Current pose.
+    pub pose: Pose,
+}
+
+/// How the targets of a decision are chosen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Targeting<'a> {
+    /// Solve the assignment (Eq. 4) among the decision's targets.
+    Assign(Solver),
+    /// Keep, per agent, its current target (index in `scenario.targets`); an agent whose target is
+    /// not among the decision's targets gets no route.
+    Keep(&'a [usize]),
+}
+
+/// One UAV's route: its target, its waypoints with headings, and its trajectory.
+#[derive(Clone, Debug)]
+pub struct Route {
+    /// Index in `scenario.uavs`.
+    pub uav: usize,
+    /// Index in `scenario.targets`.
+    pub target: usize,
+    /// The optimal path's waypoints with their SPEC §5 headings.
+    pub waypoints: Vec<Waypoint>,
+    /// The flyable trajectory from the UAV's pose through the waypoints to the target.
+    pub trajectory: Trajectory,
+    /// Quality figures of the trajectory.
+    pub quality: Quality,
+}
+
+/// The outcome of one decision.
+#[derive(Clone, Debug)]
+pub struct Decision {
+    /// The agents, in the order given.
+    pub agents: Vec<Agent>,
+    /// The targets (indices in `scenario.targets`), in the order given: the columns of the costs.
+    pub targets: Vec<usize>,
+    /// Graph, paths and costs (rows = agents, columns = `targets`).
+    pub paths: PathSet,
+    /// The assignment problem and its solution, with [`Targeting::Assign`]. The solution's
+    /// target indices are columns (positions in `targets`).
+    pub assignment: Option<(Problem, Assignment)>,
+    /// One route per agent that has one, in agent order.
+    pub routes: Vec<Route>,
+    /// Agents (indices in `scenario.uavs`) left without a route: no reachable target, or a kept
+    /// target that is gone.
+    pub unrouted: Vec<usize>,
+    /// Stage times (s).
+    pub timings: Timings,
+}
+
+/// Why a decision could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum DecideError {
+    /// The assignment stage refused (e.g. brute force above its size limit).
+    #[error(transparent)]
+    Assignment(#[from] AssignError),
+}
+
+impl Planner {
+    /// Make one decision for `agents` among `targets` (indices in `scenario.targets`).
+    pub fn decide(
+        &mut self,
+        scenario: &Scenario,
+        agents: &[Agent],
+        targets: &[usize],
+        targeting: Targeting<'_>,
+    ) -> Result<Decision, DecideError> {
+        let clock = Instant::now();
+        // Triangulation and field times pending since the last decision (build or insertions)
+        // belong to this one; the other stages are timed below.
+        let pending = std::mem::take(&mut self.timings);
+        self.timings.triangulation = pending.triangulation;
+        self.timings.threat_field = pending.threat_field;
+        let starts: Vec<Vec2> = agents.iter().map(|a| a.pose.position).collect();
+        let goals: Vec<Vec2> = targets.iter().map(|&j| scenario.targets[j].position).collect();
+        let paths = self.paths(&starts, &goals);
+
+        let t_assign = Instant::now();
+        let (columns, assignment): (Vec<Option<usize>>, _) = match targeting {
+            Targeting::Assign(solver) => {
+                let costs = &paths.costs;
+                let pairs: Vec<Option<PairCost>> = costs
+                    .mu_threat
+                    .iter()
+                    .zip(&costs.mu_length)
+                    .map(|(t, l)| Some(PairCost { mu_threat: (*t)?, mu_length: (*l)? }))
+                    .collect();
+                let problem = Problem::new(
+                    agents.len(),
+                    targets.len(),
+                    pairs,
+                    scenario.weights.alpha,
+                    scenario.weights.beta,
+                    scenario.planner.force_over,
+                )?;
+                let solution = assignment::solve(&problem, solver)?;
+                (solution.targets.clone(), Some((problem, solution)))
+            }
+            Targeting::Keep(current) => {
+                let cols = current.iter().map(|j| targets.iter().position(|t| t == j)).collect();
+                (cols, None)
+            }
+        };
+        self.timings.assignment = t_assign.elapsed().as_secs_f64();
+
+        let t_traj = Instant::now();
+        let tri = &self.triangulation;
+        let graph = &paths.graph;
+        let planned: Vec<Option<Route>> = agents
+            .par_iter()
+            .zip(columns.par_iter())
+            .enumerate()
+            .map(|(i, (agent, col))| {
+                let col = (*col)?;
+                let path = paths.path(i, col)?;
+                let target = goals[col];
+                let marks: Vec<(Vec2, [Vec2; 2])> = path
+                    .waypoints
+                    .iter()
+                    .map(|&w| {
+                        let [u, v] = tri.edge(graph.midpoint_edge(w));
+                        (graph.positions[w as usize], [tri.vertex(u), tri.vertex(v)])
+                    })
+                    .collect();
+                let waypoints = trajectory::waypoint_headings(&marks, target);
+                let r_min = scenario.uavs[agent.uav].min_turn_radius;
+                let traj = Trajectory::generate(agent.pose, &waypoints, target, r_min);
+                let quality = trajectory::quality(agent.pose, &waypoints, target, r_min, &traj);
+                Some(Route { uav: agent.uav, target: targets[col], waypoints, trajectory: traj, quality })
+            })
+            .collect();
+        self.timings.trajectories = t_traj.elapsed().as_secs_f64();
+
+        let mut routes = Vec::with_capacity(agents.len());
+        let mut unrouted = Vec::new();
+        for (agent, r) in agents.iter().zip(planned) {
+            match r {
+                Some(r) => routes.push(r),
+                None => unrouted.push(agent.uav),
+            }
+        }
+        self.timings.total = pending.total + clock.elapsed().as_secs_f64();
+        let timings = std::mem::take(&mut self.timings);
+        Ok(Decision {
+            agents: agents.to_vec(),
+            targets: targets.to_vec(),
+            paths,
+            assignment,
+            routes,
+            unrouted,
+            timings,
+        })
+    }
+}
