@@ -1,7 +1,74 @@
-//! Loading and validation: raw TOML / JSON → [`Scenario`]. (Stub: being written.)
+//! Loading and validation: raw TOML / JSON → [`Scenario`] (SPEC §1, FORMATS.md "Scenario").
+//!
+//! # Method
+//!
+//! 1. The text is deserialised (serde) into a [`RawScenario`], which mirrors the file exactly:
+//!    every field optional, unknown fields refused everywhere (a misspelt key is an error, never
+//!    silently ignored). TOML and JSON share the same structure.
+//! 2. [`Scenario::validate`] turns the raw file into a [`Scenario`] in one step: it fills the
+//!    defaults and refuses anything SPEC §1 calls invalid, naming the field (`uav[2].speed`).
+//! 3. For TOML, the field path of a refusal is looked up in a span-preserving parse of the same
+//!    text to give the 1-based line of the field (of its table when the field is missing).
+//!    Syntax and type errors carry the line of the offending byte.
+//!
+//! The loader never panics, whatever the bytes (property-tested against random and mutated input).
+//!
+//! # Defaults (FORMATS.md)
+//!
+//! Only `uav` and `target` are required. An omitted table takes the values FORMATS.md shows,
+//! except the planner distances, which default to 0:
+//!
+//! | field | default |
+//! |---|---|
+//! | `name` | `"unnamed"` |
+//! | `region` | `min = [0, 0]`, `max = [8000, 6000]` (m); when the table is given, both keys are required |
+//! | `weights.alpha`, `weights.beta` | 0.5, 0.5 |
+//! | `planner.safe_distance`, `planner.no_fly_radius` | 0 m, 0 m (no-fly triangles off) |
+//! | `planner.force_over` | `"assigned"` |
+//! | `simulation.dt`, `sample_dt`, `time_limit` | 0.5 s, 1.0 s, 3600 s |
+//! | `simulation.reassign`, `hits_required` | `"all"`, 1 |
+//! | `uav.heading` / `uav.heading_deg` | 0 (east); give at most one of the two |
+//! | `uav.altitude` | see below |
+//! | `uav.sensor_range` | 0 m (the UAV never senses pop-up threats) |
+//! | `threat.strength`, `popup.strength` | 1 |
+//! | `popup.time` | absent: detected by a UAV's `sensor_range` |
+//! | `threat`, `popup` | no threats, no pop-ups |
+//!
+//! Within a given `weights`, `planner` or `simulation` table each key may be omitted separately.
+//!
+//! # Altitudes
+//!
+//! Altitudes must be pairwise distinct. When no UAV gives one, UAV `i` gets
+//! [`ALTITUDE_BASE`](super::ALTITUDE_BASE) + [`ALTITUDE_STEP`](super::ALTITUDE_STEP) × `i` and
+//! [`Scenario::altitudes_assigned`] is set. When only some UAVs give one, the file is refused
+//! (naming the first UAV without one): mixing given and invented altitudes would silently decide
+//! the vertical separation for the user.
+//!
+//! # Headings
+//!
+//! `heading` is in radians, `heading_deg` in degrees; both are kept as given (not wrapped).
+//! [`Scenario`] stores and serialises radians under `heading`, so `plan.json`'s `scenario` section
+//! loads back with [`load_str`]`(.., Format::Json)` to an equal scenario (with
+//! `altitudes_assigned = false`, since the altitudes are then given).
 
-use super::Scenario;
-use std::path::Path;
+mod path;
+mod write;
+
+use super::{ForceOver, Popup, Reassign, Region, Scenario, Target, Threat, Uav, Weights};
+use super::{ALTITUDE_BASE, ALTITUDE_STEP, PlannerParams, SimParams};
+use crate::geom::Vec2;
+use path::{FieldPath, line_of_offset, offset_of, path_at};
+use serde::Deserialize;
+use std::collections::HashMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Default region (m) when the file has no `[region]` table: FORMATS.md's example values.
+pub const DEFAULT_REGION: Region =
+    Region { min: Vec2::new(0.0, 0.0), max: Vec2::new(8000.0, 6000.0) };
+
+/// Default scenario name when the file gives none.
+pub const DEFAULT_NAME: &str = "unnamed";
 
 /// The two accepted file formats.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -12,35 +79,530 @@ pub enum Format {
     Json,
 }
 
-/// The scenario file as written, before validation.
-#[derive(Clone, Debug, Default)]
-pub struct RawScenario {}
-
-/// A refused scenario: which field, on which line (TOML), and why.
-#[derive(Debug, thiserror::Error)]
-#[error("{message}")]
-pub struct ScenarioError {
-    /// Path of the offending field, e.g. `uav[2].speed`.
-    pub field: Option<String>,
-    /// 1-based line in the file, where known.
-    pub line: Option<usize>,
-    /// What is wrong and how to fix it.
-    pub message: String,
-}
-
-impl Scenario {
-    /// Validate a raw scenario.
-    pub fn validate(_raw: RawScenario) -> Result<Scenario, ScenarioError> {
-        todo!()
+impl Format {
+    /// The format a file name implies: `.json` (any case) is JSON, anything else TOML.
+    pub fn from_path(path: &Path) -> Format {
+        match path.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("json") => Format::Json,
+            _ => Format::Toml,
+        }
     }
 }
 
-/// Parse and validate a scenario from text.
-pub fn load_str(_text: &str, _format: Format) -> Result<Scenario, ScenarioError> {
-    todo!()
+/// The scenario file as written, before validation: every key optional, unknown keys refused.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawScenario {
+    /// Free-form name.
+    pub name: Option<String>,
+    /// `[region]`.
+    pub region: Option<RawRegion>,
+    /// `[weights]`.
+    pub weights: Option<RawWeights>,
+    /// `[planner]`.
+    pub planner: Option<RawPlanner>,
+    /// `[simulation]`.
+    pub simulation: Option<RawSimulation>,
+    /// `[[uav]]`.
+    #[serde(default)]
+    pub uav: Vec<RawUav>,
+    /// `[[target]]`.
+    #[serde(default)]
+    pub target: Vec<RawTarget>,
+    /// `[[threat]]`.
+    #[serde(default)]
+    pub threat: Vec<RawThreat>,
+    /// `[[popup]]`.
+    #[serde(default)]
+    pub popup: Vec<RawPopup>,
 }
 
-/// Read, parse and validate a scenario file (format from the extension: `.json` is JSON, else TOML).
-pub fn load_file(_path: &Path) -> Result<Scenario, ScenarioError> {
-    todo!()
+/// `[region]` as written (m).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRegion {
+    /// South-west corner (m).
+    pub min: Option<Vec<f64>>,
+    /// North-east corner (m).
+    pub max: Option<Vec<f64>>,
+}
+
+/// `[weights]` as written.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawWeights {
+    /// Threat weight of Eq. 2 and Eq. 3.
+    pub alpha: Option<f64>,
+    /// Length weight of Eq. 2 and Eq. 3.
+    pub beta: Option<f64>,
+}
+
+/// `[planner]` as written.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPlanner {
+    /// Midpoint eligibility distance (m).
+    pub safe_distance: Option<f64>,
+    /// No-fly radius (m), 0 = off.
+    pub no_fly_radius: Option<f64>,
+    /// `"assigned"` or `"all"`.
+    pub force_over: Option<ForceOver>,
+}
+
+/// `[simulation]` as written.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSimulation {
+    /// Integration step (s).
+    pub dt: Option<f64>,
+    /// Track sampling step (s).
+    pub sample_dt: Option<f64>,
+    /// Mission time limit (s).
+    pub time_limit: Option<f64>,
+    /// `"all"` or `"none"`.
+    pub reassign: Option<Reassign>,
+    /// Strikes to destroy a target (read as a signed integer so that 0 and negatives get a
+    /// validation message rather than a type error).
+    pub hits_required: Option<i64>,
+}
+
+/// `[[uav]]` as written.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawUav {
+    /// Unique id.
+    pub id: Option<String>,
+    /// Initial position (m).
+    pub position: Option<Vec<f64>>,
+    /// Initial heading (rad).
+    pub heading: Option<f64>,
+    /// Initial heading (degrees).
+    pub heading_deg: Option<f64>,
+    /// Speed (m/s).
+    pub speed: Option<f64>,
+    /// Minimum turn radius (m).
+    pub min_turn_radius: Option<f64>,
+    /// Altitude (m).
+    pub altitude: Option<f64>,
+    /// Pop-up sensing range (m).
+    pub sensor_range: Option<f64>,
+}
+
+/// `[[target]]` as written.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawTarget {
+    /// Unique id.
+    pub id: Option<String>,
+    /// Position (m).
+    pub position: Option<Vec<f64>>,
+}
+
+/// `[[threat]]` as written.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawThreat {
+    /// Position (m).
+    pub position: Option<Vec<f64>>,
+    /// Strength (default 1).
+    pub strength: Option<f64>,
+}
+
+/// `[[popup]]` as written.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPopup {
+    /// Position (m).
+    pub position: Option<Vec<f64>>,
+    /// Strength (default 1).
+    pub strength: Option<f64>,
+    /// Detection time (s); absent or `null`: detected by sensor.
+    pub time: Option<f64>,
+}
+
+/// A refused scenario: which field, on which line (TOML), and why.
+///
+/// Displays as `scenario.toml:14: uav[2].speed = -3: must be > 0 (m/s)`: the file (when loaded
+/// with [`load_file`]), the line (when known), then [`message`](Self::message).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub struct ScenarioError {
+    /// Path of the offending field, e.g. `uav[2].speed` (None for errors not tied to a field,
+    /// such as a TOML syntax error outside any key or an unreadable file).
+    pub field: Option<String>,
+    /// 1-based line in the file, where known (TOML: always for syntax, type and validation
+    /// errors; JSON: for syntax and type errors).
+    pub line: Option<usize>,
+    /// What is wrong and how to fix it, starting with the field and its value where known.
+    pub message: String,
+    /// The file, when loaded with [`load_file`].
+    pub file: Option<PathBuf>,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match (&self.file, self.line) {
+            (Some(p), Some(l)) => write!(f, "{}:{l}: ", p.display())?,
+            (Some(p), None) => write!(f, "{}: ", p.display())?,
+            (None, Some(l)) => write!(f, "line {l}: ")?,
+            (None, None) => {}
+        }
+        f.write_str(&self.message)
+    }
+}
+
+/// A validation refusal before its line is known.
+#[derive(Debug)]
+struct Invalid {
+    path: FieldPath,
+    message: String,
+}
+
+impl Invalid {
+    fn into_error(self) -> ScenarioError {
+        ScenarioError { field: Some(self.path.to_string()), line: None, message: self.message, file: None }
+    }
+}
+
+/// A number as the message shows it (`-3`, `0.5`, `NaN`, `inf`).
+struct Num(f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.0)
+    }
+}
+
+fn fmt_vec(v: Vec2) -> String {
+    format!("[{}, {}]", Num(v.x), Num(v.y))
+}
+
+fn missing(path: FieldPath, what: &str) -> Invalid {
+    let message = format!("{path}: missing; {what}");
+    Invalid { path, message }
+}
+
+fn bad(path: FieldPath, value: impl fmt::Display, why: &str) -> Invalid {
+    let message = format!("{path} = {value}: {why}");
+    Invalid { path, message }
+}
+
+fn finite(path: &FieldPath, x: f64, unit: &str) -> Result<f64, Invalid> {
+    if x.is_finite() { Ok(x) } else { Err(bad(path.clone(), Num(x), &format!("must be a finite number ({unit})"))) }
+}
+
+fn positive(path: &FieldPath, x: f64, unit: &str) -> Result<f64, Invalid> {
+    finite(path, x, unit)?;
+    if x > 0.0 { Ok(x) } else { Err(bad(path.clone(), Num(x), &format!("must be > 0 ({unit})"))) }
+}
+
+fn non_negative(path: &FieldPath, x: f64, unit: &str) -> Result<f64, Invalid> {
+    finite(path, x, unit)?;
+    if x >= 0.0 { Ok(x) } else { Err(bad(path.clone(), Num(x), &format!("must be >= 0 ({unit})"))) }
+}
+
+/// A point written `[x, y]`: exactly two finite numbers (m).
+fn point(path: &FieldPath, v: &[f64]) -> Result<Vec2, Invalid> {
+    match *v {
+        [x, y] => finite_vec(path, Vec2::new(x, y)),
+        _ => {
+            let shown: Vec<String> = v.iter().map(|x| Num(*x).to_string()).collect();
+            Err(bad(path.clone(), format!("[{}]", shown.join(", ")), "must be a point [x, y] (m)"))
+        }
+    }
+}
+
+fn finite_vec(path: &FieldPath, v: Vec2) -> Result<Vec2, Invalid> {
+    if v.x.is_finite() && v.y.is_finite() {
+        Ok(v)
+    } else {
+        Err(bad(path.clone(), fmt_vec(v), "coordinates must be finite numbers (m)"))
+    }
+}
+
+/// A position: present, finite, inside the region.
+fn position(item: &FieldPath, p: Option<&Vec<f64>>, region: &Region) -> Result<Vec2, Invalid> {
+    let path = item.join("position");
+    let p = p.ok_or_else(|| missing(path.clone(), "give `position = [x, y]` (m)"))?;
+    let p = point(&path, p)?;
+    if region.contains(p) {
+        Ok(p)
+    } else {
+        Err(bad(
+            path,
+            fmt_vec(p),
+            &format!("outside the region {} to {} (m)", fmt_vec(region.min), fmt_vec(region.max)),
+        ))
+    }
+}
+
+/// An id: present, non-empty, unique among `seen`.
+fn id(item: &FieldPath, id: Option<&String>, seen: &mut HashMap<String, FieldPath>) -> Result<String, Invalid> {
+    let path = item.join("id");
+    let id = id.ok_or_else(|| missing(path.clone(), "give a unique `id` string"))?;
+    if id.is_empty() {
+        return Err(bad(path, "\"\"", "must not be empty"));
+    }
+    if let Some(first) = seen.get(id) {
+        return Err(bad(path, format!("{id:?}"), &format!("duplicate id (also {first})")));
+    }
+    seen.insert(id.clone(), item.clone());
+    Ok(id.clone())
+}
+
+impl Scenario {
+    /// Validate a raw scenario: fill the defaults (module docs) and refuse invalid input
+    /// (SPEC §1), naming the field. The returned error has no line: [`load_str`] adds it.
+    pub fn validate(raw: RawScenario) -> Result<Scenario, ScenarioError> {
+        validate(&raw).map_err(Invalid::into_error)
+    }
+}
+
+fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
+    let name = raw.name.clone().unwrap_or_else(|| DEFAULT_NAME.to_owned());
+
+    let region = match &raw.region {
+        None => DEFAULT_REGION,
+        Some(r) => {
+            let p = FieldPath::key("region");
+            let min = r.min.as_ref().ok_or_else(|| missing(p.join("min"), "give `min = [x, y]` (m)"))?;
+            let max = r.max.as_ref().ok_or_else(|| missing(p.join("max"), "give `max = [x, y]` (m)"))?;
+            let min = point(&p.join("min"), min)?;
+            let max = point(&p.join("max"), max)?;
+            if !(max.x > min.x && max.y > min.y) {
+                return Err(bad(
+                    p.join("max"),
+                    fmt_vec(max),
+                    &format!("must exceed region.min = {} in both x and y (m)", fmt_vec(min)),
+                ));
+            }
+            Region { min, max }
+        }
+    };
+
+    let mut weights = Weights::default();
+    if let Some(w) = &raw.weights {
+        let p = FieldPath::key("weights");
+        if let Some(a) = w.alpha {
+            weights.alpha = non_negative(&p.join("alpha"), a, "dimensionless")?;
+        }
+        if let Some(b) = w.beta {
+            weights.beta = non_negative(&p.join("beta"), b, "dimensionless")?;
+        }
+    }
+
+    let mut planner = PlannerParams::default();
+    if let Some(pl) = &raw.planner {
+        let p = FieldPath::key("planner");
+        if let Some(d) = pl.safe_distance {
+            planner.safe_distance = non_negative(&p.join("safe_distance"), d, "m")?;
+        }
+        if let Some(r) = pl.no_fly_radius {
+            planner.no_fly_radius = non_negative(&p.join("no_fly_radius"), r, "m; 0 = off")?;
+        }
+        if let Some(f) = pl.force_over {
+            planner.force_over = f;
+        }
+    }
+
+    let mut simulation = SimParams::default();
+    if let Some(s) = &raw.simulation {
+        let p = FieldPath::key("simulation");
+        if let Some(dt) = s.dt {
+            simulation.dt = positive(&p.join("dt"), dt, "s")?;
+        }
+        if let Some(dt) = s.sample_dt {
+            simulation.sample_dt = positive(&p.join("sample_dt"), dt, "s")?;
+        }
+        if let Some(t) = s.time_limit {
+            simulation.time_limit = positive(&p.join("time_limit"), t, "s")?;
+        }
+        if let Some(r) = s.reassign {
+            simulation.reassign = r;
+        }
+        if let Some(h) = s.hits_required {
+            simulation.hits_required = match u32::try_from(h) {
+                Ok(h) if h >= 1 => h,
+                _ => return Err(bad(p.join("hits_required"), h, "must be an integer >= 1")),
+            };
+        }
+    }
+
+    if raw.uav.is_empty() {
+        return Err(missing(FieldPath::key("uav"), "give at least one [[uav]]"));
+    }
+    if raw.target.is_empty() {
+        return Err(missing(FieldPath::key("target"), "give at least one [[target]]"));
+    }
+
+    let mut seen = HashMap::new();
+    let mut uavs = Vec::with_capacity(raw.uav.len());
+    for (i, u) in raw.uav.iter().enumerate() {
+        let item = FieldPath::item("uav", i);
+        let id = id(&item, u.id.as_ref(), &mut seen)?;
+        let position = position(&item, u.position.as_ref(), &region)?;
+        let heading = match (u.heading, u.heading_deg) {
+            (Some(_), Some(d)) => {
+                return Err(bad(item.join("heading_deg"), Num(d), "give either `heading` (rad) or `heading_deg`, not both"));
+            }
+            (Some(h), None) => finite(&item.join("heading"), h, "rad")?,
+            (None, Some(d)) => finite(&item.join("heading_deg"), d, "degrees")?.to_radians(),
+            (None, None) => 0.0,
+        };
+        let speed = u.speed.ok_or_else(|| missing(item.join("speed"), "give `speed` (m/s, > 0)"))?;
+        let speed = positive(&item.join("speed"), speed, "m/s")?;
+        let r = u.min_turn_radius.ok_or_else(|| missing(item.join("min_turn_radius"), "give `min_turn_radius` (m, > 0)"))?;
+        let min_turn_radius = positive(&item.join("min_turn_radius"), r, "m")?;
+        let altitude = match u.altitude {
+            Some(h) => finite(&item.join("altitude"), h, "m")?,
+            None => f64::NAN, // filled below
+        };
+        let sensor_range = match u.sensor_range {
+            Some(s) => non_negative(&item.join("sensor_range"), s, "m; 0 = no sensing")?,
+            None => 0.0,
+        };
+        uavs.push(Uav { id, position, heading, speed, min_turn_radius, altitude, sensor_range });
+    }
+
+    let given = raw.uav.iter().filter(|u| u.altitude.is_some()).count();
+    let altitudes_assigned = given == 0;
+    if altitudes_assigned {
+        for (i, u) in uavs.iter_mut().enumerate() {
+            u.altitude = ALTITUDE_BASE + ALTITUDE_STEP * i as f64;
+        }
+    } else if given < uavs.len() {
+        let i = raw.uav.iter().position(|u| u.altitude.is_none()).unwrap_or(0);
+        return Err(missing(
+            FieldPath::item("uav", i).join("altitude"),
+            "give an altitude (m) to every UAV or to none (then distinct ones are assigned)",
+        ));
+    } else {
+        // Pairwise distinct: sort indices by altitude, compare neighbours (O(n log n)).
+        let mut order: Vec<usize> = (0..uavs.len()).collect();
+        order.sort_by(|&a, &b| uavs[a].altitude.total_cmp(&uavs[b].altitude).then(a.cmp(&b)));
+        for w in order.windows(2) {
+            let (a, b) = (w[0].min(w[1]), w[0].max(w[1]));
+            if uavs[a].altitude == uavs[b].altitude {
+                return Err(bad(
+                    FieldPath::item("uav", b).join("altitude"),
+                    Num(uavs[b].altitude),
+                    &format!("same as uav[{a}].altitude; altitudes must be pairwise distinct (m)"),
+                ));
+            }
+        }
+    }
+
+    let mut seen = HashMap::new();
+    let mut targets = Vec::with_capacity(raw.target.len());
+    for (i, t) in raw.target.iter().enumerate() {
+        let item = FieldPath::item("target", i);
+        let id = id(&item, t.id.as_ref(), &mut seen)?;
+        let position = position(&item, t.position.as_ref(), &region)?;
+        targets.push(Target { id, position });
+    }
+
+    let strength = |item: &FieldPath, s: Option<f64>| match s {
+        Some(s) => non_negative(&item.join("strength"), s, "dimensionless"),
+        None => Ok(1.0),
+    };
+
+    let mut threats = Vec::with_capacity(raw.threat.len());
+    for (i, t) in raw.threat.iter().enumerate() {
+        let item = FieldPath::item("threat", i);
+        let position = position(&item, t.position.as_ref(), &region)?;
+        threats.push(Threat { position, strength: strength(&item, t.strength)? });
+    }
+
+    let mut popups = Vec::with_capacity(raw.popup.len());
+    for (i, t) in raw.popup.iter().enumerate() {
+        let item = FieldPath::item("popup", i);
+        let position = position(&item, t.position.as_ref(), &region)?;
+        let strength = strength(&item, t.strength)?;
+        let time = match t.time {
+            Some(x) => Some(non_negative(&item.join("time"), x, "s")?),
+            None => None,
+        };
+        popups.push(Popup { position, strength, time });
+    }
+
+    Ok(Scenario {
+        name,
+        region,
+        weights,
+        planner,
+        simulation,
+        uavs,
+        targets,
+        threats,
+        popups,
+        altitudes_assigned,
+    })
+}
+
+/// Parse and validate a scenario from text.
+pub fn load_str(text: &str, format: Format) -> Result<Scenario, ScenarioError> {
+    match format {
+        Format::Toml => load_toml(text),
+        Format::Json => load_json(text),
+    }
+}
+
+fn load_toml(text: &str) -> Result<Scenario, ScenarioError> {
+    let doc = toml::de::DeTable::parse(text).map_err(|e| {
+        let line = e.span().map(|s| line_of_offset(text, s.start));
+        ScenarioError { field: None, line, message: e.message().to_owned(), file: None }
+    })?;
+    let raw = RawScenario::deserialize(toml::de::Deserializer::from(doc.clone())).map_err(|e| {
+        let offset = e.span().map(|s| s.start);
+        ScenarioError {
+            field: offset.and_then(|o| path_at(&doc, o)).map(|p| p.to_string()),
+            line: Some(offset.map_or(1, |o| line_of_offset(text, o))),
+            message: e.message().to_owned(),
+            file: None,
+        }
+    })?;
+    validate(&raw).map_err(|inv| {
+        let line = line_of_offset(text, offset_of(&doc, &inv.path));
+        ScenarioError { line: Some(line), ..inv.into_error() }
+    })
+}
+
+fn load_json(text: &str) -> Result<Scenario, ScenarioError> {
+    let raw: RawScenario = serde_json::from_str(text).map_err(|e| ScenarioError {
+        field: None,
+        line: (e.line() > 0).then_some(e.line()),
+        message: json_message(&e),
+        file: None,
+    })?;
+    Scenario::validate(raw)
+}
+
+/// serde_json's message without its trailing " at line L column C" (the line is a field).
+fn json_message(e: &serde_json::Error) -> String {
+    let s = e.to_string();
+    match s.rfind(" at line ") {
+        Some(i) if e.line() > 0 => s[..i].to_owned(),
+        _ => s,
+    }
+}
+
+/// Read, parse and validate a scenario file (format from the extension: `.json` is JSON, else
+/// TOML). Errors carry the path.
+pub fn load_file(path: &Path) -> Result<Scenario, ScenarioError> {
+    let with_file = |mut e: ScenarioError| {
+        e.file = Some(path.to_owned());
+        e
+    };
+    let bytes = std::fs::read(path).map_err(|e| {
+        with_file(ScenarioError { field: None, line: None, message: format!("cannot read: {e}"), file: None })
+    })?;
+    let text = std::str::from_utf8(&bytes).map_err(|e| {
+        let at = e.valid_up_to();
+        with_file(ScenarioError {
+            field: None,
+            line: Some(1 + bytes[..at].iter().filter(|&&b| b == b'\n').count()),
+            message: format!("not valid UTF-8 (byte {at})"),
+            file: None,
+        })
+    })?;
+    load_str(text, Format::from_path(path)).map_err(with_file)
 }

@@ -10,7 +10,10 @@
 
 mod load;
 
-pub use load::{Format, RawScenario, ScenarioError, load_file, load_str};
+pub use load::{
+    DEFAULT_NAME, DEFAULT_REGION, Format, RawPopup, RawPlanner, RawRegion, RawScenario, RawSimulation,
+    RawTarget, RawThreat, RawUav, RawWeights, ScenarioError, load_file, load_str,
+};
 
 use crate::geom::Vec2;
 use serde::{Deserialize, Serialize};

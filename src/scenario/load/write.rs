@@ -1,0 +1,108 @@
+//! Writing a [`Scenario`] back as a TOML scenario file (FORMATS.md structure).
+//!
+//! Every field is written, defaults included, so the file documents itself. Headings are written
+//! as `heading` in radians (not `heading_deg`): the value round-trips exactly. Floats are written
+//! with Rust's shortest round-trip representation, so [`load_str`](super::load_str) gives back an
+//! equal scenario (with `altitudes_assigned = false`: the altitudes are then given).
+
+use crate::geom::Vec2;
+use crate::scenario::{ForceOver, Reassign, Scenario};
+use std::fmt::Write;
+
+/// A finite float as a TOML float literal (`30.0`, `1e-7`, `-0.5`).
+fn float(x: f64) -> String {
+    // `{:?}` is the shortest representation that parses back to the same f64 and always has a
+    // `.` or an exponent, which TOML needs to read a float.
+    format!("{x:?}")
+}
+
+fn vec(v: Vec2) -> String {
+    format!("[{}, {}]", float(v.x), float(v.y))
+}
+
+/// A TOML basic string.
+fn string(s: &str) -> String {
+    let mut out = String::with_capacity(s.len() + 2);
+    out.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            '\t' => out.push_str("\\t"),
+            '\r' => out.push_str("\\r"),
+            c if c.is_control() => {
+                let _ = write!(out, "\\u{:04X}", c as u32);
+            }
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+impl Scenario {
+    /// The scenario as a TOML scenario file (FORMATS.md), every field written, headings as
+    /// `heading` (rad). Loading it back with [`load_str`](super::load_str) gives an equal
+    /// scenario, except that `altitudes_assigned` is then false.
+    pub fn to_toml_string(&self) -> String {
+        // Writing to a String cannot fail: the `let _ =` discards an always-Ok result.
+        let mut s = String::with_capacity(256 + 64 * (self.threats.len() + self.popups.len()));
+        let _ = writeln!(s, "name = {}", string(&self.name));
+        let _ = writeln!(s, "\n[region]");
+        let _ = writeln!(s, "min = {}", vec(self.region.min));
+        let _ = writeln!(s, "max = {}", vec(self.region.max));
+        let _ = writeln!(s, "\n[weights]");
+        let _ = writeln!(s, "alpha = {}", float(self.weights.alpha));
+        let _ = writeln!(s, "beta = {}", float(self.weights.beta));
+        let p = &self.planner;
+        let _ = writeln!(s, "\n[planner]");
+        let _ = writeln!(s, "safe_distance = {}  # m", float(p.safe_distance));
+        let _ = writeln!(s, "no_fly_radius = {}  # m, 0 = off", float(p.no_fly_radius));
+        let force = match p.force_over {
+            ForceOver::Assigned => "assigned",
+            ForceOver::All => "all",
+        };
+        let _ = writeln!(s, "force_over = \"{force}\"");
+        let m = &self.simulation;
+        let _ = writeln!(s, "\n[simulation]");
+        let _ = writeln!(s, "dt = {}  # s", float(m.dt));
+        let _ = writeln!(s, "sample_dt = {}  # s", float(m.sample_dt));
+        let _ = writeln!(s, "time_limit = {}  # s", float(m.time_limit));
+        let reassign = match m.reassign {
+            Reassign::All => "all",
+            Reassign::None => "none",
+        };
+        let _ = writeln!(s, "reassign = \"{reassign}\"");
+        let _ = writeln!(s, "hits_required = {}", m.hits_required);
+        for u in &self.uavs {
+            let _ = writeln!(s, "\n[[uav]]");
+            let _ = writeln!(s, "id = {}", string(&u.id));
+            let _ = writeln!(s, "position = {}", vec(u.position));
+            let _ = writeln!(s, "heading = {}  # rad", float(u.heading));
+            let _ = writeln!(s, "speed = {}  # m/s", float(u.speed));
+            let _ = writeln!(s, "min_turn_radius = {}  # m", float(u.min_turn_radius));
+            let _ = writeln!(s, "altitude = {}  # m", float(u.altitude));
+            let _ = writeln!(s, "sensor_range = {}  # m", float(u.sensor_range));
+        }
+        for t in &self.targets {
+            let _ = writeln!(s, "\n[[target]]");
+            let _ = writeln!(s, "id = {}", string(&t.id));
+            let _ = writeln!(s, "position = {}", vec(t.position));
+        }
+        for t in &self.threats {
+            let _ = writeln!(s, "\n[[threat]]");
+            let _ = writeln!(s, "position = {}", vec(t.position));
+            let _ = writeln!(s, "strength = {}", float(t.strength));
+        }
+        for t in &self.popups {
+            let _ = writeln!(s, "\n[[popup]]");
+            let _ = writeln!(s, "position = {}", vec(t.position));
+            let _ = writeln!(s, "strength = {}", float(t.strength));
+            if let Some(time) = t.time {
+                let _ = writeln!(s, "time = {}  # s", float(time));
+            }
+        }
+        s
+    }
+}
