@@ -108,7 +108,7 @@ fn refuses_nan_altitude() {
 #[test]
 fn refuses_points_of_wrong_length() {
     let e = refuse("position = [5000.0, 1500.0]", "position = [5000.0, 1500.0, 3.0]", "threat[2].position");
-    assert_eq!(e.message, "threat[2].position = [5000, 1500, 3]: must be a point [x, y] (m)");
+    assert!(e.message.contains("a point [x, y]"), "{e}");
     refuse("position = [7500.0, 1000.0]", "position = [7500.0]", "target[0].position");
     refuse("min = [0.0, 0.0]", "min = []", "region.min");
 }

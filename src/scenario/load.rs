@@ -52,6 +52,7 @@
 //! `altitudes_assigned = false`, since the altitudes are then given).
 
 mod path;
+mod point;
 mod write;
 
 use super::{ForceOver, Popup, Reassign, Region, Scenario, Target, Threat, Uav, Weights};
@@ -91,7 +92,7 @@ impl Format {
 
 /// The scenario file as written, before validation: every key optional, unknown keys refused.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a scenario table")]
 pub struct RawScenario {
     /// Free-form name.
     pub name: Option<String>,
@@ -119,17 +120,19 @@ pub struct RawScenario {
 
 /// `[region]` as written (m).
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a [region] table")]
 pub struct RawRegion {
     /// South-west corner (m).
-    pub min: Option<Vec<f64>>,
+    #[serde(default, deserialize_with = "point::option")]
+    pub min: Option<Vec2>,
     /// North-east corner (m).
-    pub max: Option<Vec<f64>>,
+    #[serde(default, deserialize_with = "point::option")]
+    pub max: Option<Vec2>,
 }
 
 /// `[weights]` as written.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a [weights] table")]
 pub struct RawWeights {
     /// Threat weight of Eq. 2 and Eq. 3.
     pub alpha: Option<f64>,
@@ -139,7 +142,7 @@ pub struct RawWeights {
 
 /// `[planner]` as written.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a [planner] table")]
 pub struct RawPlanner {
     /// Midpoint eligibility distance (m).
     pub safe_distance: Option<f64>,
@@ -151,7 +154,7 @@ pub struct RawPlanner {
 
 /// `[simulation]` as written.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a [simulation] table")]
 pub struct RawSimulation {
     /// Integration step (s).
     pub dt: Option<f64>,
@@ -168,12 +171,13 @@ pub struct RawSimulation {
 
 /// `[[uav]]` as written.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a [[uav]] table")]
 pub struct RawUav {
     /// Unique id.
     pub id: Option<String>,
     /// Initial position (m).
-    pub position: Option<Vec<f64>>,
+    #[serde(default, deserialize_with = "point::option")]
+    pub position: Option<Vec2>,
     /// Initial heading (rad).
     pub heading: Option<f64>,
     /// Initial heading (degrees).
@@ -190,30 +194,33 @@ pub struct RawUav {
 
 /// `[[target]]` as written.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a [[target]] table")]
 pub struct RawTarget {
     /// Unique id.
     pub id: Option<String>,
     /// Position (m).
-    pub position: Option<Vec<f64>>,
+    #[serde(default, deserialize_with = "point::option")]
+    pub position: Option<Vec2>,
 }
 
 /// `[[threat]]` as written.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a [[threat]] table")]
 pub struct RawThreat {
     /// Position (m).
-    pub position: Option<Vec<f64>>,
+    #[serde(default, deserialize_with = "point::option")]
+    pub position: Option<Vec2>,
     /// Strength (default 1).
     pub strength: Option<f64>,
 }
 
 /// `[[popup]]` as written.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a [[popup]] table")]
 pub struct RawPopup {
     /// Position (m).
-    pub position: Option<Vec<f64>>,
+    #[serde(default, deserialize_with = "point::option")]
+    pub position: Option<Vec2>,
     /// Strength (default 1).
     pub strength: Option<f64>,
     /// Detection time (s); absent or `null`: detected by sensor.
@@ -263,6 +270,44 @@ impl Invalid {
     }
 }
 
+/// Where a value sits, without allocating: `table`, `table[index]`, `table.key` or
+/// `table[index].key`. Turned into a [`FieldPath`] only when a refusal needs it, so validating
+/// 100 000 threats allocates nothing per threat.
+#[derive(Clone, Copy, Debug)]
+struct Loc {
+    table: &'static str,
+    index: Option<usize>,
+    key: Option<&'static str>,
+}
+
+impl Loc {
+    /// A top-level key or table.
+    const fn top(table: &'static str) -> Loc {
+        Loc { table, index: None, key: None }
+    }
+
+    /// An element of an array of tables.
+    const fn item(table: &'static str, index: usize) -> Loc {
+        Loc { table, index: Some(index), key: None }
+    }
+
+    /// A key of this table.
+    const fn at(self, key: &'static str) -> Loc {
+        Loc { key: Some(key), ..self }
+    }
+
+    fn path(self) -> FieldPath {
+        let mut p = match self.index {
+            Some(i) => FieldPath::item(self.table, i),
+            None => FieldPath::key(self.table),
+        };
+        if let Some(k) = self.key {
+            p = p.join(k);
+        }
+        p
+    }
+}
+
 /// A number as the message shows it (`-3`, `0.5`, `NaN`, `inf`).
 struct Num(f64);
 
@@ -276,76 +321,63 @@ fn fmt_vec(v: Vec2) -> String {
     format!("[{}, {}]", Num(v.x), Num(v.y))
 }
 
-fn missing(path: FieldPath, what: &str) -> Invalid {
+fn missing(loc: Loc, what: &str) -> Invalid {
+    let path = loc.path();
     let message = format!("{path}: missing; {what}");
     Invalid { path, message }
 }
 
-fn bad(path: FieldPath, value: impl fmt::Display, why: &str) -> Invalid {
+fn bad(loc: Loc, value: impl fmt::Display, why: &str) -> Invalid {
+    let path = loc.path();
     let message = format!("{path} = {value}: {why}");
     Invalid { path, message }
 }
 
-fn finite(path: &FieldPath, x: f64, unit: &str) -> Result<f64, Invalid> {
-    if x.is_finite() { Ok(x) } else { Err(bad(path.clone(), Num(x), &format!("must be a finite number ({unit})"))) }
+fn finite(loc: Loc, x: f64, unit: &str) -> Result<f64, Invalid> {
+    if x.is_finite() { Ok(x) } else { Err(bad(loc, Num(x), &format!("must be a finite number ({unit})"))) }
 }
 
-fn positive(path: &FieldPath, x: f64, unit: &str) -> Result<f64, Invalid> {
-    finite(path, x, unit)?;
-    if x > 0.0 { Ok(x) } else { Err(bad(path.clone(), Num(x), &format!("must be > 0 ({unit})"))) }
+fn positive(loc: Loc, x: f64, unit: &str) -> Result<f64, Invalid> {
+    finite(loc, x, unit)?;
+    if x > 0.0 { Ok(x) } else { Err(bad(loc, Num(x), &format!("must be > 0 ({unit})"))) }
 }
 
-fn non_negative(path: &FieldPath, x: f64, unit: &str) -> Result<f64, Invalid> {
-    finite(path, x, unit)?;
-    if x >= 0.0 { Ok(x) } else { Err(bad(path.clone(), Num(x), &format!("must be >= 0 ({unit})"))) }
+fn non_negative(loc: Loc, x: f64, unit: &str) -> Result<f64, Invalid> {
+    finite(loc, x, unit)?;
+    if x >= 0.0 { Ok(x) } else { Err(bad(loc, Num(x), &format!("must be >= 0 ({unit})"))) }
 }
 
-/// A point written `[x, y]`: exactly two finite numbers (m).
-fn point(path: &FieldPath, v: &[f64]) -> Result<Vec2, Invalid> {
-    match *v {
-        [x, y] => finite_vec(path, Vec2::new(x, y)),
-        _ => {
-            let shown: Vec<String> = v.iter().map(|x| Num(*x).to_string()).collect();
-            Err(bad(path.clone(), format!("[{}]", shown.join(", ")), "must be a point [x, y] (m)"))
-        }
-    }
-}
-
-fn finite_vec(path: &FieldPath, v: Vec2) -> Result<Vec2, Invalid> {
+fn finite_vec(loc: Loc, v: Vec2) -> Result<Vec2, Invalid> {
     if v.x.is_finite() && v.y.is_finite() {
         Ok(v)
     } else {
-        Err(bad(path.clone(), fmt_vec(v), "coordinates must be finite numbers (m)"))
+        Err(bad(loc, fmt_vec(v), "coordinates must be finite numbers (m)"))
     }
 }
 
 /// A position: present, finite, inside the region.
-fn position(item: &FieldPath, p: Option<&Vec<f64>>, region: &Region) -> Result<Vec2, Invalid> {
-    let path = item.join("position");
-    let p = p.ok_or_else(|| missing(path.clone(), "give `position = [x, y]` (m)"))?;
-    let p = point(&path, p)?;
+fn position(item: Loc, p: Option<Vec2>, region: &Region) -> Result<Vec2, Invalid> {
+    let loc = item.at("position");
+    let p = p.ok_or_else(|| missing(loc, "give `position = [x, y]` (m)"))?;
+    let p = finite_vec(loc, p)?;
     if region.contains(p) {
         Ok(p)
     } else {
-        Err(bad(
-            path,
-            fmt_vec(p),
-            &format!("outside the region {} to {} (m)", fmt_vec(region.min), fmt_vec(region.max)),
-        ))
+        Err(bad(loc, fmt_vec(p), &format!("outside the region {} to {} (m)", fmt_vec(region.min), fmt_vec(region.max))))
     }
 }
 
-/// An id: present, non-empty, unique among `seen`.
-fn id(item: &FieldPath, id: Option<&String>, seen: &mut HashMap<String, FieldPath>) -> Result<String, Invalid> {
-    let path = item.join("id");
-    let id = id.ok_or_else(|| missing(path.clone(), "give a unique `id` string"))?;
+/// An id: present, non-empty, unique among `seen` (id → index of its first holder).
+fn id<'a>(item: Loc, id: Option<&'a String>, seen: &mut HashMap<&'a str, usize>) -> Result<String, Invalid> {
+    let loc = item.at("id");
+    let id = id.ok_or_else(|| missing(loc, "give a unique `id` string"))?;
     if id.is_empty() {
-        return Err(bad(path, "\"\"", "must not be empty"));
+        return Err(bad(loc, "\"\"", "must not be empty"));
     }
-    if let Some(first) = seen.get(id) {
-        return Err(bad(path, format!("{id:?}"), &format!("duplicate id (also {first})")));
+    if let Some(&first) = seen.get(id.as_str()) {
+        return Err(bad(loc, format!("{id:?}"), &format!("duplicate id (also {}[{first}])", item.table)));
     }
-    seen.insert(id.clone(), item.clone());
+    seen.insert(id.as_str(), item.index.unwrap_or(0));
     Ok(id.clone())
 }
 
@@ -363,14 +395,14 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
     let region = match &raw.region {
         None => DEFAULT_REGION,
         Some(r) => {
-            let p = FieldPath::key("region");
-            let min = r.min.as_ref().ok_or_else(|| missing(p.join("min"), "give `min = [x, y]` (m)"))?;
-            let max = r.max.as_ref().ok_or_else(|| missing(p.join("max"), "give `max = [x, y]` (m)"))?;
-            let min = point(&p.join("min"), min)?;
-            let max = point(&p.join("max"), max)?;
+            let t = Loc::top("region");
+            let min = r.min.ok_or_else(|| missing(t.at("min"), "give `min = [x, y]` (m)"))?;
+            let max = r.max.ok_or_else(|| missing(t.at("max"), "give `max = [x, y]` (m)"))?;
+            let min = finite_vec(t.at("min"), min)?;
+            let max = finite_vec(t.at("max"), max)?;
             if !(max.x > min.x && max.y > min.y) {
                 return Err(bad(
-                    p.join("max"),
+                    t.at("max"),
                     fmt_vec(max),
                     &format!("must exceed region.min = {} in both x and y (m)", fmt_vec(min)),
                 ));
@@ -381,23 +413,23 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
 
     let mut weights = Weights::default();
     if let Some(w) = &raw.weights {
-        let p = FieldPath::key("weights");
+        let t = Loc::top("weights");
         if let Some(a) = w.alpha {
-            weights.alpha = non_negative(&p.join("alpha"), a, "dimensionless")?;
+            weights.alpha = non_negative(t.at("alpha"), a, "dimensionless")?;
         }
         if let Some(b) = w.beta {
-            weights.beta = non_negative(&p.join("beta"), b, "dimensionless")?;
+            weights.beta = non_negative(t.at("beta"), b, "dimensionless")?;
         }
     }
 
     let mut planner = PlannerParams::default();
     if let Some(pl) = &raw.planner {
-        let p = FieldPath::key("planner");
+        let t = Loc::top("planner");
         if let Some(d) = pl.safe_distance {
-            planner.safe_distance = non_negative(&p.join("safe_distance"), d, "m")?;
+            planner.safe_distance = non_negative(t.at("safe_distance"), d, "m")?;
         }
         if let Some(r) = pl.no_fly_radius {
-            planner.no_fly_radius = non_negative(&p.join("no_fly_radius"), r, "m; 0 = off")?;
+            planner.no_fly_radius = non_negative(t.at("no_fly_radius"), r, "m; 0 = off")?;
         }
         if let Some(f) = pl.force_over {
             planner.force_over = f;
@@ -406,15 +438,15 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
 
     let mut simulation = SimParams::default();
     if let Some(s) = &raw.simulation {
-        let p = FieldPath::key("simulation");
+        let t = Loc::top("simulation");
         if let Some(dt) = s.dt {
-            simulation.dt = positive(&p.join("dt"), dt, "s")?;
+            simulation.dt = positive(t.at("dt"), dt, "s")?;
         }
         if let Some(dt) = s.sample_dt {
-            simulation.sample_dt = positive(&p.join("sample_dt"), dt, "s")?;
+            simulation.sample_dt = positive(t.at("sample_dt"), dt, "s")?;
         }
-        if let Some(t) = s.time_limit {
-            simulation.time_limit = positive(&p.join("time_limit"), t, "s")?;
+        if let Some(x) = s.time_limit {
+            simulation.time_limit = positive(t.at("time_limit"), x, "s")?;
         }
         if let Some(r) = s.reassign {
             simulation.reassign = r;
@@ -422,42 +454,48 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
         if let Some(h) = s.hits_required {
             simulation.hits_required = match u32::try_from(h) {
                 Ok(h) if h >= 1 => h,
-                _ => return Err(bad(p.join("hits_required"), h, "must be an integer >= 1")),
+                _ => return Err(bad(t.at("hits_required"), h, "must be an integer >= 1")),
             };
         }
     }
 
     if raw.uav.is_empty() {
-        return Err(missing(FieldPath::key("uav"), "give at least one [[uav]]"));
+        return Err(missing(Loc::top("uav"), "give at least one [[uav]]"));
     }
     if raw.target.is_empty() {
-        return Err(missing(FieldPath::key("target"), "give at least one [[target]]"));
+        return Err(missing(Loc::top("target"), "give at least one [[target]]"));
     }
 
-    let mut seen = HashMap::new();
+    let mut seen = HashMap::with_capacity(raw.uav.len());
     let mut uavs = Vec::with_capacity(raw.uav.len());
     for (i, u) in raw.uav.iter().enumerate() {
-        let item = FieldPath::item("uav", i);
-        let id = id(&item, u.id.as_ref(), &mut seen)?;
-        let position = position(&item, u.position.as_ref(), &region)?;
+        let item = Loc::item("uav", i);
+        let id = id(item, u.id.as_ref(), &mut seen)?;
+        let position = position(item, u.position, &region)?;
         let heading = match (u.heading, u.heading_deg) {
             (Some(_), Some(d)) => {
-                return Err(bad(item.join("heading_deg"), Num(d), "give either `heading` (rad) or `heading_deg`, not both"));
+                return Err(bad(
+                    item.at("heading_deg"),
+                    Num(d),
+                    "give either `heading` (rad) or `heading_deg`, not both",
+                ));
             }
-            (Some(h), None) => finite(&item.join("heading"), h, "rad")?,
-            (None, Some(d)) => finite(&item.join("heading_deg"), d, "degrees")?.to_radians(),
+            (Some(h), None) => finite(item.at("heading"), h, "rad")?,
+            (None, Some(d)) => finite(item.at("heading_deg"), d, "degrees")?.to_radians(),
             (None, None) => 0.0,
         };
-        let speed = u.speed.ok_or_else(|| missing(item.join("speed"), "give `speed` (m/s, > 0)"))?;
-        let speed = positive(&item.join("speed"), speed, "m/s")?;
-        let r = u.min_turn_radius.ok_or_else(|| missing(item.join("min_turn_radius"), "give `min_turn_radius` (m, > 0)"))?;
-        let min_turn_radius = positive(&item.join("min_turn_radius"), r, "m")?;
+        let speed = u.speed.ok_or_else(|| missing(item.at("speed"), "give `speed` (m/s, > 0)"))?;
+        let speed = positive(item.at("speed"), speed, "m/s")?;
+        let r = u
+            .min_turn_radius
+            .ok_or_else(|| missing(item.at("min_turn_radius"), "give `min_turn_radius` (m, > 0)"))?;
+        let min_turn_radius = positive(item.at("min_turn_radius"), r, "m")?;
         let altitude = match u.altitude {
-            Some(h) => finite(&item.join("altitude"), h, "m")?,
+            Some(h) => finite(item.at("altitude"), h, "m")?,
             None => f64::NAN, // filled below
         };
         let sensor_range = match u.sensor_range {
-            Some(s) => non_negative(&item.join("sensor_range"), s, "m; 0 = no sensing")?,
+            Some(s) => non_negative(item.at("sensor_range"), s, "m; 0 = no sensing")?,
             None => 0.0,
         };
         uavs.push(Uav { id, position, heading, speed, min_turn_radius, altitude, sensor_range });
@@ -472,7 +510,7 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
     } else if given < uavs.len() {
         let i = raw.uav.iter().position(|u| u.altitude.is_none()).unwrap_or(0);
         return Err(missing(
-            FieldPath::item("uav", i).join("altitude"),
+            Loc::item("uav", i).at("altitude"),
             "give an altitude (m) to every UAV or to none (then distinct ones are assigned)",
         ));
     } else {
@@ -483,7 +521,7 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
             let (a, b) = (w[0].min(w[1]), w[0].max(w[1]));
             if uavs[a].altitude == uavs[b].altitude {
                 return Err(bad(
-                    FieldPath::item("uav", b).join("altitude"),
+                    Loc::item("uav", b).at("altitude"),
                     Num(uavs[b].altitude),
                     &format!("same as uav[{a}].altitude; altitudes must be pairwise distinct (m)"),
                 ));
@@ -491,51 +529,40 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
         }
     }
 
-    let mut seen = HashMap::new();
+    let mut seen = HashMap::with_capacity(raw.target.len());
     let mut targets = Vec::with_capacity(raw.target.len());
-    for (i, t) in raw.target.iter().enumerate() {
-        let item = FieldPath::item("target", i);
-        let id = id(&item, t.id.as_ref(), &mut seen)?;
-        let position = position(&item, t.position.as_ref(), &region)?;
+    for (j, t) in raw.target.iter().enumerate() {
+        let item = Loc::item("target", j);
+        let id = id(item, t.id.as_ref(), &mut seen)?;
+        let position = position(item, t.position, &region)?;
         targets.push(Target { id, position });
     }
 
-    let strength = |item: &FieldPath, s: Option<f64>| match s {
-        Some(s) => non_negative(&item.join("strength"), s, "dimensionless"),
+    let strength = |item: Loc, s: Option<f64>| match s {
+        Some(s) => non_negative(item.at("strength"), s, "dimensionless"),
         None => Ok(1.0),
     };
 
     let mut threats = Vec::with_capacity(raw.threat.len());
-    for (i, t) in raw.threat.iter().enumerate() {
-        let item = FieldPath::item("threat", i);
-        let position = position(&item, t.position.as_ref(), &region)?;
-        threats.push(Threat { position, strength: strength(&item, t.strength)? });
+    for (k, t) in raw.threat.iter().enumerate() {
+        let item = Loc::item("threat", k);
+        let position = position(item, t.position, &region)?;
+        threats.push(Threat { position, strength: strength(item, t.strength)? });
     }
 
     let mut popups = Vec::with_capacity(raw.popup.len());
-    for (i, t) in raw.popup.iter().enumerate() {
-        let item = FieldPath::item("popup", i);
-        let position = position(&item, t.position.as_ref(), &region)?;
-        let strength = strength(&item, t.strength)?;
+    for (k, t) in raw.popup.iter().enumerate() {
+        let item = Loc::item("popup", k);
+        let position = position(item, t.position, &region)?;
+        let strength = strength(item, t.strength)?;
         let time = match t.time {
-            Some(x) => Some(non_negative(&item.join("time"), x, "s")?),
+            Some(x) => Some(non_negative(item.at("time"), x, "s")?),
             None => None,
         };
         popups.push(Popup { position, strength, time });
     }
 
-    Ok(Scenario {
-        name,
-        region,
-        weights,
-        planner,
-        simulation,
-        uavs,
-        targets,
-        threats,
-        popups,
-        altitudes_assigned,
-    })
+    Ok(Scenario { name, region, weights, planner, simulation, uavs, targets, threats, popups, altitudes_assigned })
 }
 
 /// Parse and validate a scenario from text.
@@ -547,21 +574,27 @@ pub fn load_str(text: &str, format: Format) -> Result<Scenario, ScenarioError> {
 }
 
 fn load_toml(text: &str) -> Result<Scenario, ScenarioError> {
-    let doc = toml::de::DeTable::parse(text).map_err(|e| {
+    let de = toml::de::Deserializer::parse(text).map_err(|e| {
         let line = e.span().map(|s| line_of_offset(text, s.start));
         ScenarioError { field: None, line, message: e.message().to_owned(), file: None }
     })?;
-    let raw = RawScenario::deserialize(toml::de::Deserializer::from(doc.clone())).map_err(|e| {
+    // The span-preserving tree is rebuilt only on a refusal: keeping it alongside the
+    // deserialiser would cost a copy of the whole document on every successful load.
+    let spans = || toml::de::DeTable::parse(text).ok();
+    let raw = RawScenario::deserialize(de).map_err(|e| {
         let offset = e.span().map(|s| s.start);
-        ScenarioError {
-            field: offset.and_then(|o| path_at(&doc, o)).map(|p| p.to_string()),
-            line: Some(offset.map_or(1, |o| line_of_offset(text, o))),
-            message: e.message().to_owned(),
-            file: None,
-        }
+        let field = match (offset, spans()) {
+            (Some(o), Some(doc)) => path_at(&doc, o).map(|p| p.to_string()),
+            _ => None,
+        };
+        let message = match &field {
+            Some(f) => format!("{f}: {}", e.message()),
+            None => e.message().to_owned(),
+        };
+        ScenarioError { field, line: Some(offset.map_or(1, |o| line_of_offset(text, o))), message, file: None }
     })?;
     validate(&raw).map_err(|inv| {
-        let line = line_of_offset(text, offset_of(&doc, &inv.path));
+        let line = spans().map_or(1, |doc| line_of_offset(text, offset_of(&doc, &inv.path)));
         ScenarioError { line: Some(line), ..inv.into_error() }
     })
 }

@@ -9,15 +9,24 @@ use crate::geom::Vec2;
 use crate::scenario::{ForceOver, Reassign, Scenario};
 use std::fmt::Write;
 
-/// A finite float as a TOML float literal (`30.0`, `1e-7`, `-0.5`).
-fn float(x: f64) -> String {
-    // `{:?}` is the shortest representation that parses back to the same f64 and always has a
-    // `.` or an exponent, which TOML needs to read a float.
-    format!("{x:?}")
+/// A finite float as a TOML float literal (`30.0`, `1e-7`, `-0.5`). `{:?}` is the shortest
+/// representation that parses back to the same f64 and always has a `.` or an exponent, which
+/// TOML needs to read a float.
+struct F(f64);
+
+impl std::fmt::Display for F {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:?}", self.0)
+    }
 }
 
-fn vec(v: Vec2) -> String {
-    format!("[{}, {}]", float(v.x), float(v.y))
+/// A point as a TOML array `[x, y]`.
+struct P(Vec2);
+
+impl std::fmt::Display for P {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "[{:?}, {:?}]", self.0.x, self.0.y)
+    }
 }
 
 /// A TOML basic string.
@@ -50,15 +59,15 @@ impl Scenario {
         let mut s = String::with_capacity(256 + 64 * (self.threats.len() + self.popups.len()));
         let _ = writeln!(s, "name = {}", string(&self.name));
         let _ = writeln!(s, "\n[region]");
-        let _ = writeln!(s, "min = {}", vec(self.region.min));
-        let _ = writeln!(s, "max = {}", vec(self.region.max));
+        let _ = writeln!(s, "min = {}", P(self.region.min));
+        let _ = writeln!(s, "max = {}", P(self.region.max));
         let _ = writeln!(s, "\n[weights]");
-        let _ = writeln!(s, "alpha = {}", float(self.weights.alpha));
-        let _ = writeln!(s, "beta = {}", float(self.weights.beta));
+        let _ = writeln!(s, "alpha = {}", F(self.weights.alpha));
+        let _ = writeln!(s, "beta = {}", F(self.weights.beta));
         let p = &self.planner;
         let _ = writeln!(s, "\n[planner]");
-        let _ = writeln!(s, "safe_distance = {}  # m", float(p.safe_distance));
-        let _ = writeln!(s, "no_fly_radius = {}  # m, 0 = off", float(p.no_fly_radius));
+        let _ = writeln!(s, "safe_distance = {}  # m", F(p.safe_distance));
+        let _ = writeln!(s, "no_fly_radius = {}  # m, 0 = off", F(p.no_fly_radius));
         let force = match p.force_over {
             ForceOver::Assigned => "assigned",
             ForceOver::All => "all",
@@ -66,9 +75,9 @@ impl Scenario {
         let _ = writeln!(s, "force_over = \"{force}\"");
         let m = &self.simulation;
         let _ = writeln!(s, "\n[simulation]");
-        let _ = writeln!(s, "dt = {}  # s", float(m.dt));
-        let _ = writeln!(s, "sample_dt = {}  # s", float(m.sample_dt));
-        let _ = writeln!(s, "time_limit = {}  # s", float(m.time_limit));
+        let _ = writeln!(s, "dt = {}  # s", F(m.dt));
+        let _ = writeln!(s, "sample_dt = {}  # s", F(m.sample_dt));
+        let _ = writeln!(s, "time_limit = {}  # s", F(m.time_limit));
         let reassign = match m.reassign {
             Reassign::All => "all",
             Reassign::None => "none",
@@ -78,29 +87,29 @@ impl Scenario {
         for u in &self.uavs {
             let _ = writeln!(s, "\n[[uav]]");
             let _ = writeln!(s, "id = {}", string(&u.id));
-            let _ = writeln!(s, "position = {}", vec(u.position));
-            let _ = writeln!(s, "heading = {}  # rad", float(u.heading));
-            let _ = writeln!(s, "speed = {}  # m/s", float(u.speed));
-            let _ = writeln!(s, "min_turn_radius = {}  # m", float(u.min_turn_radius));
-            let _ = writeln!(s, "altitude = {}  # m", float(u.altitude));
-            let _ = writeln!(s, "sensor_range = {}  # m", float(u.sensor_range));
+            let _ = writeln!(s, "position = {}", P(u.position));
+            let _ = writeln!(s, "heading = {}  # rad", F(u.heading));
+            let _ = writeln!(s, "speed = {}  # m/s", F(u.speed));
+            let _ = writeln!(s, "min_turn_radius = {}  # m", F(u.min_turn_radius));
+            let _ = writeln!(s, "altitude = {}  # m", F(u.altitude));
+            let _ = writeln!(s, "sensor_range = {}  # m", F(u.sensor_range));
         }
         for t in &self.targets {
             let _ = writeln!(s, "\n[[target]]");
             let _ = writeln!(s, "id = {}", string(&t.id));
-            let _ = writeln!(s, "position = {}", vec(t.position));
+            let _ = writeln!(s, "position = {}", P(t.position));
         }
         for t in &self.threats {
             let _ = writeln!(s, "\n[[threat]]");
-            let _ = writeln!(s, "position = {}", vec(t.position));
-            let _ = writeln!(s, "strength = {}", float(t.strength));
+            let _ = writeln!(s, "position = {}", P(t.position));
+            let _ = writeln!(s, "strength = {}", F(t.strength));
         }
         for t in &self.popups {
             let _ = writeln!(s, "\n[[popup]]");
-            let _ = writeln!(s, "position = {}", vec(t.position));
-            let _ = writeln!(s, "strength = {}", float(t.strength));
+            let _ = writeln!(s, "position = {}", P(t.position));
+            let _ = writeln!(s, "strength = {}", F(t.strength));
             if let Some(time) = t.time {
-                let _ = writeln!(s, "time = {}  # s", float(time));
+                let _ = writeln!(s, "time = {}  # s", F(time));
             }
         }
         s
