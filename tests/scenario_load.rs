@@ -763,3 +763,22 @@ proptest! {
         let _ = load_str(&String::from_utf8_lossy(&b), Format::Json);
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Shipped examples.
+
+#[test]
+fn every_shipped_scenario_loads() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if matches!(path.extension().and_then(|e| e.to_str()), Some("toml" | "json")) {
+            let s = load_file(&path).unwrap_or_else(|e| panic!("{e}"));
+            let back = load_str(&s.to_toml_string(), Format::Toml).unwrap();
+            assert_eq!(back, Scenario { altitudes_assigned: false, ..s });
+            n += 1;
+        }
+    }
+    assert!(n >= 2, "scenarios/ holds the examples");
+}

@@ -13,43 +13,8 @@
 //!
 //! The loader never panics, whatever the bytes (property-tested against random and mutated input).
 //!
-//! # Defaults (FORMATS.md)
-//!
-//! Only `uav` and `target` are required. An omitted table takes the values FORMATS.md shows,
-//! except the planner distances, which default to 0:
-//!
-//! | field | default |
-//! |---|---|
-//! | `name` | `"unnamed"` |
-//! | `region` | `min = [0, 0]`, `max = [8000, 6000]` (m); when the table is given, both keys are required |
-//! | `weights.alpha`, `weights.beta` | 0.5, 0.5 |
-//! | `planner.safe_distance`, `planner.no_fly_radius` | 0 m, 0 m (no-fly triangles off) |
-//! | `planner.force_over` | `"assigned"` |
-//! | `simulation.dt`, `sample_dt`, `time_limit` | 0.5 s, 1.0 s, 3600 s |
-//! | `simulation.reassign`, `hits_required` | `"all"`, 1 |
-//! | `uav.heading` / `uav.heading_deg` | 0 (east); give at most one of the two |
-//! | `uav.altitude` | see below |
-//! | `uav.sensor_range` | 0 m (the UAV never senses pop-up threats) |
-//! | `threat.strength`, `popup.strength` | 1 |
-//! | `popup.time` | absent: detected by a UAV's `sensor_range` |
-//! | `threat`, `popup` | no threats, no pop-ups |
-//!
-//! Within a given `weights`, `planner` or `simulation` table each key may be omitted separately.
-//!
-//! # Altitudes
-//!
-//! Altitudes must be pairwise distinct. When no UAV gives one, UAV `i` gets
-//! [`ALTITUDE_BASE`](super::ALTITUDE_BASE) + [`ALTITUDE_STEP`](super::ALTITUDE_STEP) × `i` and
-//! [`Scenario::altitudes_assigned`] is set. When only some UAVs give one, the file is refused
-//! (naming the first UAV without one): mixing given and invented altitudes would silently decide
-//! the vertical separation for the user.
-//!
-//! # Headings
-//!
-//! `heading` is in radians, `heading_deg` in degrees; both are kept as given (not wrapped).
-//! [`Scenario`] stores and serialises radians under `heading`, so `plan.json`'s `scenario` section
-//! loads back with [`load_str`]`(.., Format::Json)` to an equal scenario (with
-//! `altitudes_assigned = false`, since the altitudes are then given).
+//! The user-facing rules (defaults, altitudes, headings) are documented on
+//! [`Scenario::validate`], which is public.
 
 mod path;
 mod point;
@@ -382,8 +347,67 @@ fn id<'a>(item: Loc, id: Option<&'a String>, seen: &mut HashMap<&'a str, usize>)
 }
 
 impl Scenario {
-    /// Validate a raw scenario: fill the defaults (module docs) and refuse invalid input
-    /// (SPEC §1), naming the field. The returned error has no line: [`load_str`] adds it.
+    /// Validate a raw scenario: fill the defaults and refuse invalid input (SPEC §1), naming the
+    /// field. The returned error has no line: [`load_str`] adds it for TOML.
+    ///
+    /// # Defaults (FORMATS.md)
+    ///
+    /// Only `uav` and `target` are required. An omitted table takes the values FORMATS.md shows,
+    /// except the planner distances, which default to 0:
+    ///
+    /// | field | default |
+    /// |---|---|
+    /// | `name` | `"unnamed"` |
+    /// | `region` | `min = [0, 0]`, `max = [8000, 6000]` (m); when the table is given, both keys are required |
+    /// | `weights.alpha`, `weights.beta` | 0.5, 0.5 |
+    /// | `planner.safe_distance`, `planner.no_fly_radius` | 0 m, 0 m (no-fly triangles off) |
+    /// | `planner.force_over` | `"assigned"` |
+    /// | `simulation.dt`, `sample_dt`, `time_limit` | 0.5 s, 1.0 s, 3600 s |
+    /// | `simulation.reassign`, `hits_required` | `"all"`, 1 |
+    /// | `uav.heading` / `uav.heading_deg` | 0 (east); give at most one of the two |
+    /// | `uav.altitude` | see below |
+    /// | `uav.sensor_range` | 0 m (the UAV never senses pop-up threats) |
+    /// | `threat.strength`, `popup.strength` | 1 |
+    /// | `popup.time` | absent: detected by a UAV's `sensor_range` |
+    /// | `threat`, `popup` | no threats, no pop-ups |
+    ///
+    /// Within a given `weights`, `planner` or `simulation` table each key may be omitted separately.
+    ///
+    /// # Altitudes
+    ///
+    /// Altitudes must be pairwise distinct. When no UAV gives one, UAV `i` gets
+    /// [`ALTITUDE_BASE`](super::ALTITUDE_BASE) + [`ALTITUDE_STEP`](super::ALTITUDE_STEP) × `i` and
+    /// [`Scenario::altitudes_assigned`] is set. When only some UAVs give one, the file is refused
+    /// (naming the first UAV without one): mixing given and invented altitudes would silently decide
+    /// the vertical separation for the user.
+    ///
+    /// # Headings
+    ///
+    /// `heading` is in radians, `heading_deg` in degrees; both are kept as given (not wrapped).
+    /// [`Scenario`] stores and serialises radians under `heading`, so `plan.json`'s `scenario` section
+    /// loads back with [`load_str`]`(.., Format::Json)` to an equal scenario (with
+    /// `altitudes_assigned = false`, since the altitudes are then given).
+    ///
+    /// # Refusals
+    ///
+    /// Non-finite numbers (TOML can write `nan` and `inf`); speed, turn radius, `dt`,
+    /// `sample_dt` or `time_limit` ≤ 0; negative weights, `safe_distance`, `no_fly_radius`,
+    /// `sensor_range`, strengths or pop-up times; `hits_required` < 1; empty or duplicate UAV ids,
+    /// empty or duplicate target ids; a UAV, target, threat or pop-up outside the closed region;
+    /// a region with `max` ≤ `min` in x or y; no UAV or no target; equal altitudes; both
+    /// headings given; a point that is not `[x, y]`; any unknown key. Zero, one, coincident or
+    /// collinear threats are valid.
+    ///
+    /// # Example
+    ///
+    /// ```
+    /// use uavcoop::scenario::{Format, load_str};
+    /// let text = "[[uav]]\nid = \"U1\"\nposition = [0.0, 0.0]\nspeed = -3\nmin_turn_radius = 100.0\n\
+    ///             [[target]]\nid = \"TA1\"\nposition = [10.0, 0.0]\n";
+    /// let err = load_str(text, Format::Toml).unwrap_err();
+    /// assert_eq!(err.field.as_deref(), Some("uav[0].speed"));
+    /// assert_eq!(err.to_string(), "line 4: uav[0].speed = -3: must be > 0 (m/s)");
+    /// ```
     pub fn validate(raw: RawScenario) -> Result<Scenario, ScenarioError> {
         validate(&raw).map_err(Invalid::into_error)
     }

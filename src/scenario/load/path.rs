@@ -159,3 +159,60 @@ fn descend_value(v: &Spanned<DeValue<'_>>, offset: usize, path: &mut FieldPath) 
         _ => contains(v.span(), offset),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DOC: &str = "name = \"x\"\n\n[region]\nmin = [0.0, 0.0]\nmax = [1.0,\n  2.0]\n\n[[uav]]\nid = \"a\"\n\n[[uav]]\nid = \"b\"\nspeed = 3.0\n";
+
+    fn doc() -> Spanned<DeTable<'static>> {
+        DeTable::parse(DOC).unwrap()
+    }
+
+    fn line(path: FieldPath) -> usize {
+        line_of_offset(DOC, offset_of(&doc(), &path))
+    }
+
+    #[test]
+    fn paths_display_like_the_file() {
+        assert_eq!(FieldPath::item("uav", 2).join("speed").to_string(), "uav[2].speed");
+        assert_eq!(FieldPath::key("region").join("max").to_string(), "region.max");
+        assert_eq!(FieldPath::key("name").to_string(), "name");
+    }
+
+    #[test]
+    fn lines_of_offsets() {
+        assert_eq!(line_of_offset("a\nb\nc", 0), 1);
+        assert_eq!(line_of_offset("a\nb\nc", 2), 2);
+        assert_eq!(line_of_offset("a\nb\nc", 999), 3);
+        assert_eq!(line_of_offset("", 0), 1);
+    }
+
+    #[test]
+    fn present_fields_resolve_to_their_key() {
+        assert_eq!(line(FieldPath::key("name")), 1);
+        assert_eq!(line(FieldPath::key("region").join("max")), 5);
+        assert_eq!(line(FieldPath::item("uav", 1).join("speed")), 13);
+        assert_eq!(line(FieldPath::item("uav", 0).join("id")), 9);
+    }
+
+    #[test]
+    fn missing_fields_resolve_to_their_table() {
+        let l = line(FieldPath::item("uav", 0).join("speed"));
+        assert!(l == 8 || l == 9, "header or first key of uav[0]: {l}");
+        assert_eq!(line(FieldPath::key("region").join("nothing")), 3);
+        assert_eq!(line(FieldPath::key("target")), 1);
+        assert_eq!(line(FieldPath::item("uav", 7).join("id")), 8, "the array's key");
+    }
+
+    #[test]
+    fn offsets_resolve_to_paths() {
+        let d = doc();
+        let at = |needle: &str| path_at(&d, DOC.find(needle).unwrap()).map(|p| p.to_string());
+        assert_eq!(at("speed").as_deref(), Some("uav[1].speed"));
+        assert_eq!(at("3.0").as_deref(), Some("uav[1].speed"));
+        assert_eq!(at("2.0").as_deref(), Some("region.max[1]"));
+        assert_eq!(at("\"a\"").as_deref(), Some("uav[0].id"));
+    }
+}
