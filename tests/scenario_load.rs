@@ -782,3 +782,24 @@ fn every_shipped_scenario_loads() {
     }
     assert!(n >= 2, "scenarios/ holds the examples");
 }
+
+#[test]
+fn validate_on_an_empty_raw_scenario_refuses_cleanly() {
+    let e = Scenario::validate(uavcoop::scenario::RawScenario::default()).unwrap_err();
+    assert_eq!(e.field.as_deref(), Some("uav"));
+    assert_eq!(e.line, None);
+}
+
+#[test]
+fn json_accepts_nulls_and_degrees() {
+    let text = r#"{"uav": [{"id": "U", "position": [1, 2], "heading_deg": 180, "speed": 3, "min_turn_radius": 4,
+                  "altitude": null, "sensor_range": null}],
+                 "target": [{"id": "T", "position": [5, 6]}],
+                 "popup": [{"position": [7, 8], "time": null, "strength": null}],
+                 "weights": null}"#;
+    let s = load_str(text, Format::Json).unwrap();
+    assert_eq!(s.uavs[0].heading, PI);
+    assert_eq!(s.popups[0].time, None);
+    assert_eq!(s.popups[0].strength, 1.0);
+    assert!(s.altitudes_assigned);
+}

@@ -376,7 +376,7 @@ impl Scenario {
     /// # Altitudes
     ///
     /// Altitudes must be pairwise distinct. When no UAV gives one, UAV `i` gets
-    /// [`ALTITUDE_BASE`](super::ALTITUDE_BASE) + [`ALTITUDE_STEP`](super::ALTITUDE_STEP) × `i` and
+    /// [`ALTITUDE_BASE`] + [`ALTITUDE_STEP`] × `i` and
     /// [`Scenario::altitudes_assigned`] is set. When only some UAVs give one, the file is refused
     /// (naming the first UAV without one): mixing given and invented altitudes would silently decide
     /// the vertical separation for the user.

@@ -1,6 +1,6 @@
 //! The validated scenario (SPEC §1, FORMATS.md "Scenario").
 //!
-//! A raw file (TOML or JSON) becomes a [`Scenario`] through one validation step ([`load`]).
+//! A raw file (TOML or JSON) becomes a [`Scenario`] through one validation step ([`Scenario::validate`]).
 //! Past it, every number is finite, ids are distinct, speeds and turn radii are positive, weights
 //! and distances are non-negative, and every UAV, target and threat lies inside the region.
 //!
