@@ -1,5 +1,7 @@
 //! Command-line interface: raw flags → validated settings → library calls → files.
 
+mod bench;
+
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
@@ -7,7 +9,7 @@ use uavcoop::export::{self, json};
 use uavcoop::scenario::{self, Format, Scenario, ScenarioError};
 
 /// The paper's mission (SPEC §8), the default input of every command.
-const PAPER_SCENARIO: &str = include_str!("../scenarios/paper.toml");
+const PAPER_SCENARIO: &str = include_str!("../../scenarios/paper.toml");
 
 #[derive(Parser, Debug)]
 #[command(name = "uavcoop", version, about = "Cooperative UAV mission planner (Zhu, Sun & Zhou, JGCD 2005)")]
@@ -28,6 +30,28 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+    },
+    /// Print benchmark figures (use a release build).
+    Bench {
+        #[command(subcommand)]
+        what: BenchCommand,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum BenchCommand {
+    /// The planning core on a generated scenario: per-stage times and peak memory.
+    Plan {
+        #[arg(long, default_value_t = 100_000)]
+        threats: usize,
+        #[arg(long, default_value_t = 100)]
+        uavs: usize,
+        #[arg(long, default_value_t = 10)]
+        targets: usize,
+        #[arg(long, default_value_t = 5)]
+        runs: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
     },
 }
 
@@ -83,6 +107,11 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
+        Command::Bench { what } => match *what {
+            BenchCommand::Plan { threats, uavs, targets, runs, seed } => {
+                bench::plan(threats, uavs, targets, runs.max(1), seed).map_err(Failure::Internal)
+            }
+        },
     }
 }
 
