@@ -31,6 +31,30 @@ enum Command {
         #[arg(long, default_value = "out")]
         out: PathBuf,
     },
+    /// Write a random scenario (FORMATS.md structure, TOML; JSON when --out ends in .json).
+    Generate {
+        /// Number of UAVs.
+        #[arg(long, default_value_t = 6)]
+        uavs: usize,
+        /// Number of targets.
+        #[arg(long, default_value_t = 4)]
+        targets: usize,
+        /// Number of known threats.
+        #[arg(long, default_value_t = 40)]
+        threats: usize,
+        /// Number of pop-up threats.
+        #[arg(long, default_value_t = 0)]
+        popups: usize,
+        /// Random seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Region width and height (m).
+        #[arg(long, num_args = 2, value_names = ["W", "H"], default_values_t = [8000.0, 6000.0])]
+        size: Vec<f64>,
+        /// Output file; default: standard output.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Print benchmark figures (use a release build).
     Bench {
         #[command(subcommand)]
@@ -104,6 +128,25 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                     plan.paths.paths.len()
                 );
                 println!("wrote {}", out.join("plan.json").display());
+            }
+            Ok(())
+        }
+        Command::Generate { uavs, targets, threats, popups, seed, size, out } => {
+            let params = uavcoop::generate::GenerateParams {
+                uavs: *uavs,
+                targets: *targets,
+                threats: *threats,
+                popups: *popups,
+                seed: *seed,
+                size: uavcoop::geom::Vec2::new(size[0], size[1]),
+                ..Default::default()
+            };
+            let s = uavcoop::generate::generate(&params).map_err(|e| Failure::Input(e.into()))?;
+            let json = out.as_deref().is_some_and(|p| Format::from_path(p) == Format::Json);
+            let text = if json { String::from_utf8(json::to_bytes(&s)).context("JSON is UTF-8")? } else { s.to_toml_string() };
+            match out {
+                Some(p) => export::write_atomic(p, text.as_bytes()).with_context(|| format!("writing {}", p.display()))?,
+                None => print!("{text}"),
             }
             Ok(())
         }
