@@ -6,20 +6,22 @@
 //! their circle centres and the shortest that exists is kept ([`dubins_shortest`]). For CCC both
 //! middle circles (either side of the centre line) are tried.
 //!
-//! **Pose to point, free final heading.** The shortest such path is of type CS or CC (Bui,
-//! Souères, Boissonnat & Laumond, "Shortest path synthesis for Dubins non-holonomic robot",
-//! ICRA 1994; Boissonnat & Bui, INRIA RR-2181, 1994). Sketch: it is a shortest path to its own
-//! final pose, hence a Dubins word; by Pontryagin's principle the heading adjoint `lambda_3` is,
-//! up to a constant factor, the signed distance of the vehicle from a fixed line, arcs switch
-//! where the path crosses that line and straight pieces lie on it; a free final heading
-//! (transversality) puts the end point on the line too. After an `S` lying on the line, a final
-//! arc is tangent to the line and cannot return to it, so CSC loses its last arc; in CCC the
-//! last arc would have to run between two crossings of one circle with the line, which is never
-//! shorter than stopping at the first, so CCC loses its last arc. Hence LS, RS (when the point is
-//! outside that turning circle) and LR, RL (a turn, then the opposite turn onto a circle through
-//! the point — the only option to reach a point inside both turning circles' reach). All four
-//! are computed and the shortest kept ([`dubins_to_point`]); tests compare it against a brute
-//! force over final headings.
+//! **Pose to point, free final heading.** The shortest such path is of type CS or CC, each `C`
+//! at the limit radius (Bui, Souères, Boissonnat & Laumond, "Shortest path synthesis for Dubins
+//! non-holonomic robot", ICRA 1994; Boissonnat & Bui, "Accessibility region for a car that only
+//! moves forwards along optimal paths", INRIA RR-2181, 1994). Why, in short: the shortest path
+//! is also a shortest path to its own final pose, hence a Dubins word (CSC or CCC). By
+//! Pontryagin's principle the heading adjoint is, up to a constant factor, the signed distance
+//! of the vehicle from a fixed line: arcs switch where the path crosses that line, and straight
+//! pieces lie on it. A free final heading (transversality) makes the adjoint vanish at the end,
+//! so the end point lies on the line as well. In CSC, the final arc leaves the line tangentially
+//! and a circle tangent to a line never meets it again, so that arc is empty: CS. In CCC the
+//! papers show likewise that the last arc drops: CC. So the candidates are LS and RS (when the
+//! point lies outside that turning circle) and LR and RL (a turn, then the opposite turn on a
+//! circle through the point — the only way to reach a point inside a turning circle). All four
+//! are computed and the shortest kept ([`dubins_to_point`]); the tests check it against a brute
+//! force over final headings (no Dubins path to any heading at the point is shorter) and that
+//! it equals the Dubins path to its own final pose.
 //!
 //! Numerics: a turn computed within `ANGLE_SNAP` of a full turn is a zero turn, coinciding
 //! circle centres (`CENTER_TOLERANCE`) make LSL / RSR a single arc, and a point within

@@ -25,6 +25,28 @@
 //! rate, towards +psi; `R` = right; `S` = straight). A straight segment (equal headings, `B`
 //! straight ahead) is recorded as `eq7` (its arc has zero length).
 //!
+//! ```
+//! use uavcoop::geom::{Pose, Vec2};
+//! use uavcoop::trajectory::{Trajectory, waypoint_headings};
+//!
+//! let start = Pose::new(Vec2::new(0.0, 0.0), 0.0);
+//! let target = Vec2::new(2000.0, 600.0);
+//! // One waypoint: the midpoint of a Delaunay edge from (900, -300) to (1000, 500).
+//! let waypoints = waypoint_headings(
+//!     &[(Vec2::new(950.0, 100.0), [Vec2::new(900.0, -300.0), Vec2::new(1000.0, 500.0)])],
+//!     target,
+//! );
+//! let r_min = 100.0; // m
+//! let t = Trajectory::generate(start, &waypoints, target, r_min);
+//! t.check(r_min, start, target).unwrap();
+//! t.check_waypoints(&waypoints).unwrap();
+//! let mid = t.pose_at(0.5 * t.length());
+//! assert!(mid.position.x > 0.0);
+//! for piece in t.pieces() {
+//!     println!("{:?} {} m, kappa {} 1/m, {}", piece.kind(), piece.length, piece.curvature, piece.construction);
+//! }
+//! ```
+//!
 //! Complexity: one segment costs O(1) (a few dozen trigonometric calls at most);
 //! [`Trajectory::generate`] is O(waypoints); [`Trajectory::pose_at`] is O(log pieces).
 
@@ -493,6 +515,18 @@ impl Trajectory {
         }
         let seg = segment_to_point(a, target, r_min);
         t.push_segment(&seg, target, None);
+        t
+    }
+
+    /// A trajectory from its start pose and pieces, e.g. read back from a plan. It has no
+    /// segment records ([`Trajectory::segments`] is empty, so [`quality`] counts nothing); check
+    /// it with [`Trajectory::check`].
+    pub fn from_pieces(start: Pose, pieces: Vec<Piece>) -> Trajectory {
+        let mut t = Trajectory::empty(start);
+        for p in pieces {
+            t.offsets.push(t.length());
+            t.pieces.push(p);
+        }
         t
     }
 

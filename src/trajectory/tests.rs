@@ -210,16 +210,11 @@ fn check_fails_on_corruption() {
     let t = Trajectory::generate(start, &wps, target, R);
     t.check(R, start, target).unwrap();
     t.check_waypoints(&wps).unwrap();
+    Trajectory::from_pieces(start, t.pieces().to_vec()).check(R, start, target).unwrap();
     let mutate = |f: &dyn Fn(&mut Piece)| {
         let mut pieces = t.pieces().to_vec();
         f(&mut pieces[1]);
-        let mut c = Trajectory::empty(start);
-        c.segments.clear();
-        for p in pieces {
-            c.offsets.push(c.length());
-            c.pieces.push(p);
-        }
-        c
+        Trajectory::from_pieces(start, pieces)
     };
     let bad = mutate(&|p| p.heading += 1e-6);
     assert!(matches!(bad.check(R, start, target), Err(TrajectoryError::Join { piece: 1, .. })));
