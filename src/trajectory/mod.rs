@@ -400,7 +400,7 @@ impl Segment {
     }
 
     /// Checks that the segment flies from `self.start()` to `b` (with heading `psi_b` if
-    /// given) within `r_min`: the invariants of SPEC §5 (see [`check_pieces`]).
+    /// given) within `r_min` (m): the invariants of SPEC §5, as in [`Trajectory::check`].
     pub fn check(&self, b: Vec2, psi_b: Option<f64>, r_min: f64) -> Result<(), TrajectoryError> {
         check_pieces(self.pieces(), self.start, b, psi_b, r_min)
     }

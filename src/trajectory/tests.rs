@@ -14,7 +14,10 @@ fn pose(x: f64, y: f64, psi: f64) -> Pose {
     Pose::new(Vec2::new(x, y), psi)
 }
 
+/// Proptest settings: fixed seed, `cases` cases (or `TRAJ_CASES` for a long run, e.g.
+/// `TRAJ_CASES=1000000 cargo test --release --lib trajectory::`).
 fn config(cases: u32, seed: u64) -> Config {
+    let cases = std::env::var("TRAJ_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(cases);
     Config { cases, rng_seed: RngSeed::Fixed(seed), failure_persistence: None, ..Config::default() }
 }
 
@@ -443,5 +446,37 @@ proptest! {
         prop_assert!(exact <= len + 1e-9);
         let poly = p.length_inside_convex_polygon(&[ta, tb, tc]);
         prop_assert!((poly - exact).abs() < 1e-9);
+    }
+}
+
+/// Degenerate layouts: positions on a coarse grid (multiples of r_min / 2) and headings in
+/// multiples of pi/4, so that equal and opposite headings, points on turning circles and on
+/// heading lines, and coincident poses all occur.
+fn arb_grid_pair() -> impl Strategy<Value = (Pose, Pose)> {
+    (-6i32..=6, -6i32..=6, -4i32..4, -6i32..=6, -6i32..=6, -4i32..4).prop_map(|(ax, ay, ah, bx, by, bh)| {
+        let g = 0.5 * R;
+        (
+            pose(ax as f64 * g, ay as f64 * g, ah as f64 * PI / 4.0),
+            pose(bx as f64 * g, by as f64 * g, bh as f64 * PI / 4.0),
+        )
+    })
+}
+
+proptest! {
+    #![proptest_config(config(4000, 0xdeadbeef))]
+
+    #[test]
+    fn degenerate_segments_are_valid((a, b) in arb_grid_pair()) {
+        let s = segment_to_pose(a, b, R);
+        check_to_pose(&s, b, R);
+        let d = dubins_shortest(a, b, R);
+        check_to_pose(&d, b, R);
+        prop_assert!(s.length() >= d.length() - 1e-9);
+        let p = segment_to_point(a, b.position, R);
+        p.check(b.position, None, R).unwrap();
+        let dp = dubins_to_point(a, b.position, R);
+        dp.check(b.position, None, R).unwrap();
+        prop_assert!(dp.length() <= d.length() + 1e-9);
+        prop_assert!(p.length() >= dp.length() - 1e-9);
     }
 }
