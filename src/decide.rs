@@ -10,7 +10,9 @@ use crate::assignment::{self, AssignError, Assignment, PairCost, Problem, Solver
 use crate::geom::{Pose, Vec2};
 use crate::plan::{PathSet, Planner, Timings};
 use crate::scenario::Scenario;
+use crate::graph::{Graph, NodeKind};
 use crate::trajectory::{self, Quality, Trajectory, Waypoint};
+use crate::triangulation::{NONE, Triangulation};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -46,6 +48,80 @@ pub struct Route {
     pub trajectory: Trajectory,
     /// Quality figures of the trajectory.
     pub quality: Quality,
+    /// How much of the trajectory leaves the path's corridor or enters no-fly triangles.
+    pub keep_out: KeepOut,
+}
+
+/// The keep-out question: does the flown curve stay where the path planner said it was safe?
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct KeepOut {
+    /// Length of the trajectory inside no-fly triangles (m).
+    pub no_fly_length: f64,
+    /// Length of the trajectory outside the triangles of its path corridor (m).
+    pub outside_corridor_length: f64,
+    /// The corridor: triangles holding the path's graph edges (triangle indices, sorted).
+    pub corridor: Vec<usize>,
+}
+
+/// Largest gap (m) between an arc and the chords it is walked along when collecting the triangles
+/// it meets; triangles beside the chords' triangles are added too, so a bulge of this size is
+/// covered.
+const ARC_CHORD_SAGITTA: f64 = 0.5;
+
+/// The corridor of a path (node sequence start … target) and the trajectory's keep-out lengths,
+/// computed exactly on the triangles the trajectory meets.
+pub fn keep_out(tri: &Triangulation, graph: &Graph, nodes: &[u32], traj: &Trajectory) -> KeepOut {
+    let tris_of = |n: u32| -> Vec<usize> {
+        match graph.kind(n) {
+            NodeKind::Midpoint => {
+                let [a, b] = tri.edge_triangles(graph.midpoint_edge(n));
+                [a, b].into_iter().filter(|&t| t != NONE).map(|t| t as usize).collect()
+            }
+            NodeKind::Start => graph.start_triangles[(n - graph.start_node(0)) as usize].clone(),
+            NodeKind::Target => graph.target_triangles[(n - graph.target_node(0)) as usize].clone(),
+        }
+    };
+    let mut corridor: Vec<usize> = Vec::new();
+    for w in nodes.windows(2) {
+        let (ta, tb) = (tris_of(w[0]), tris_of(w[1]));
+        corridor.extend(ta.iter().filter(|t| tb.contains(t)));
+    }
+    corridor.sort_unstable();
+    corridor.dedup();
+
+    let mut met: Vec<usize> = Vec::new();
+    let mut buf = Vec::new();
+    for p in traj.pieces() {
+        if p.curvature == 0.0 || p.length == 0.0 {
+            buf.clear();
+            tri.triangles_crossed(p.start, p.end().position, &mut buf);
+            met.extend_from_slice(&buf);
+        } else {
+            let r = 1.0 / p.curvature.abs();
+            let step = if r > ARC_CHORD_SAGITTA { 2.0 * (1.0 - ARC_CHORD_SAGITTA / r).acos() * r } else { p.length };
+            let n = ((p.length / step).ceil() as usize).clamp(1, 4096);
+            let mut a = p.start;
+            for k in 1..=n {
+                let b = p.pose_at(p.length * k as f64 / n as f64).position;
+                buf.clear();
+                tri.triangles_crossed(a, b, &mut buf);
+                met.extend_from_slice(&buf);
+                a = b;
+            }
+            let around: Vec<usize> = met.iter().flat_map(|&t| tri.neighbours(t)).collect();
+            met.extend(around);
+        }
+    }
+    met.sort_unstable();
+    met.dedup();
+
+    let inside = |t: usize| {
+        let [a, b, c] = tri.triangle_positions(t);
+        traj.length_inside_triangle(a, b, c)
+    };
+    let no_fly_length = met.iter().filter(|&&t| graph.no_fly[t]).map(|&t| inside(t)).sum();
+    let in_corridor: f64 = corridor.iter().map(|&t| inside(t)).sum();
+    KeepOut { no_fly_length, outside_corridor_length: (traj.length() - in_corridor).max(0.0), corridor }
 }
 
 /// The outcome of one decision.
@@ -147,7 +223,12 @@ impl Planner {
                 let r_min = scenario.uavs[agent.uav].min_turn_radius;
                 let traj = Trajectory::generate(agent.pose, &waypoints, target, r_min);
                 let quality = trajectory::quality(agent.pose, &waypoints, target, r_min, &traj);
-                Some(Route { uav: agent.uav, target: targets[col], waypoints, trajectory: traj, quality })
+                let mut nodes = Vec::with_capacity(path.waypoints.len() + 2);
+                nodes.push(graph.start_node(i));
+                nodes.extend_from_slice(&path.waypoints);
+                nodes.push(graph.target_node(col));
+                let keep_out = keep_out(tri, graph, &nodes, &traj);
+                Some(Route { uav: agent.uav, target: targets[col], waypoints, trajectory: traj, quality, keep_out })
             })
             .collect();
         self.timings.trajectories = t_traj.elapsed().as_secs_f64();

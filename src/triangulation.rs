@@ -275,6 +275,38 @@ impl Triangulation {
         }
     }
 
+    /// The triangles the segment `a`–`b` meets (interior or boundary), sorted: those containing
+    /// its ends and both sides of every edge and vertex it crosses (spade's exact line walk).
+    /// Parts outside the region meet no triangle.
+    pub fn triangles_crossed(&self, a: Vec2, b: Vec2, out: &mut Vec<usize>) {
+        use spade::{Intersection, LineIntersectionIterator};
+        out.extend_from_slice(self.locate(a).triangles());
+        out.extend_from_slice(self.locate(b).triangles());
+        if a != b && a.is_finite() && b.is_finite() {
+            let side = |d: spade::handles::DirectedEdgeHandle<'_, Point2<f64>, (), (), ()>| {
+                d.face().as_inner().map(|f| inner_index(f.fix()))
+            };
+            for x in LineIntersectionIterator::new(&self.dt, point(a), point(b)) {
+                match x {
+                    Intersection::EdgeIntersection(d) | Intersection::EdgeOverlap(d) => {
+                        out.extend(side(d));
+                        out.extend(side(d.rev()));
+                    }
+                    Intersection::VertexIntersection(v) => {
+                        out.extend(v.out_edges().filter_map(side));
+                    }
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+    }
+
+    /// The triangles sharing an edge with triangle `t`.
+    pub fn neighbours(&self, t: usize) -> impl Iterator<Item = usize> + '_ {
+        self.topo.tri_edges[t].iter().flat_map(move |&e| self.topo.edge_tris[e as usize]).filter(move |&u| u != NONE && u as usize != t).map(|u| u as usize)
+    }
+
     /// Check the Delaunay property exactly: no vertex lies strictly inside the circumcircle of a
     /// triangle adjacent to it across an edge (the local criterion, equivalent to the global one for
     /// a triangulation), every triangle is counter-clockwise, and every vertex is used.
