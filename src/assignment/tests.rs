@@ -1,0 +1,234 @@
+use super::*;
+use approx::assert_relative_eq;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn pc(t: f64, l: f64) -> Option<PairCost> {
+    Some(PairCost { mu_threat: t, mu_length: l })
+}
+
+#[test]
+fn g_by_hand() {
+    assert_eq!(g(1), 1.0);
+    assert_relative_eq!(g(2), 2.0 - 2.0 / (1.0 + (-2.0f64).exp()), max_relative = 1e-15);
+    assert_relative_eq!(g(2), 0.238_405_844_044_234, max_relative = 1e-12);
+    assert_relative_eq!(g(0), 2.0 - 2.0 / (1.0 + 2.0f64.exp()), max_relative = 1e-15);
+    assert_relative_eq!(g(0), 1.761_594_155_955_765, max_relative = 1e-12);
+    assert_relative_eq!(g(3), 2.0 - 2.0 / (1.0 + (-4.0f64).exp()), max_relative = 1e-15);
+    assert!(g(0) > g(1));
+    // Decreasing and convex for m ≥ 1 in floating point too (the flow relies on the marginals
+    // g(m+1) − g(m) being non-decreasing); g(m) rounds to 0 from m = 20 on.
+    for m in 1..300 {
+        assert!(g(m + 1) <= g(m), "g decreasing at {m}");
+        assert!(g(m + 2) - g(m + 1) >= g(m + 1) - g(m), "g convex at {m}");
+    }
+    assert_eq!(g(20), 0.0);
+}
+
+/// UAV 0: (0.1,0.2) (0.3,0.1); UAV 1: (0.2,0.2) (0.5,0.5); UAV 2: unreachable, (0.4,0.1).
+/// alpha = 1, beta = 2, so c = [[0.5, 0.5], [0.6, 1.5], [-, 0.6]].
+fn hand_3x2(force_over: ForceOver) -> Problem {
+    let costs = vec![pc(0.1, 0.2), pc(0.3, 0.1), pc(0.2, 0.2), pc(0.5, 0.5), None, pc(0.4, 0.1)];
+    Problem::new(3, 2, costs, 1.0, 2.0, force_over).unwrap()
+}
+
+#[test]
+fn objective_by_hand_3x2() {
+    let p = hand_3x2(ForceOver::Assigned);
+    // [0, 0, 1]: path 0.5 + 0.6 + 0.6; force g(2) + g(1); spread g(2).
+    let f = objective(&p, &[Some(0), Some(0), Some(1)]).unwrap();
+    assert_relative_eq!(f, 1.7 + g(2) + 1.0 + g(2), max_relative = 1e-15);
+    // [1, 1, 1]: path 0.5 + 1.5 + 0.6; force g(3); spread g(1) = 1.
+    let f = objective(&p, &[Some(1), Some(1), Some(1)]).unwrap();
+    assert_relative_eq!(f, 2.6 + g(3) + 1.0, max_relative = 1e-15);
+    // [1, 0, 1]: path 0.5 + 0.6 + 0.6; force g(2) + g(1); spread g(2).
+    let f = objective(&p, &[Some(1), Some(0), Some(1)]).unwrap();
+    assert_relative_eq!(f, 1.7 + g(1) + g(2) + g(2), max_relative = 1e-15);
+    // Under ForceOver::All an unused target adds g(0).
+    let q = hand_3x2(ForceOver::All);
+    let f = objective(&q, &[Some(1), Some(1), Some(1)]).unwrap();
+    assert_relative_eq!(f, 2.6 + g(3) + g(0) + 1.0, max_relative = 1e-15);
+    // Leaving a UAV out drops its path cost and load.
+    let f = objective(&p, &[Some(0), None, None]).unwrap();
+    assert_relative_eq!(f, 0.5 + 1.0 + 1.0, max_relative = 1e-15);
+
+    // The optimum by hand: all eight assignments (UAV 2 only reaches target 1).
+    // [0,0,1] and [1,0,1] tie at 1.7 + 1 + 2 g(2) ≈ 3.1768; [0,1,1]: 2.6 + 1 + 2 g(2);
+    // [1,1,1]: 2.6 + g(3) + 1 ≈ 3.636; [0,0,1] is the lexicographically smallest of the tie.
+    let best = solve_exact(&p).unwrap();
+    assert_eq!(best.targets, vec![Some(0), Some(0), Some(1)]);
+    assert_eq!(best.pattern, vec![2, 1]);
+    assert_eq!(best.counts, vec![2, 1]);
+    assert_relative_eq!(best.objective, 1.7 + 1.0 + 2.0 * g(2), max_relative = 1e-15);
+    assert_eq!(solve_brute(&p, BRUTE_FORCE_LIMIT).unwrap(), best);
+}
+
+#[test]
+fn objective_rejects_bad_vectors() {
+    let p = hand_3x2(ForceOver::Assigned);
+    assert!(matches!(objective(&p, &[Some(0)]), Err(AssignError::AssignmentLength { .. })));
+    assert!(matches!(
+        objective(&p, &[Some(2), Some(0), Some(1)]),
+        Err(AssignError::TargetOutOfRange { uav: 0, target: 2, .. })
+    ));
+    assert!(matches!(
+        objective(&p, &[Some(0), Some(0), Some(0)]),
+        Err(AssignError::Unreachable { uav: 2, target: 0 })
+    ));
+}
+
+#[test]
+fn problem_validation() {
+    let e = Problem::new(2, 2, vec![None; 3], 1.0, 1.0, ForceOver::Assigned).unwrap_err();
+    assert!(matches!(e, AssignError::CostShape { expected: 4, got: 3, .. }));
+    let e = Problem::new(1, 1, vec![pc(f64::NAN, 0.0)], 1.0, 1.0, ForceOver::Assigned);
+    assert!(matches!(e, Err(AssignError::InvalidCost { which: "mu_threat", .. })));
+    let e = Problem::new(1, 1, vec![pc(0.0, 0.0)], -1.0, 1.0, ForceOver::Assigned);
+    assert!(matches!(e, Err(AssignError::InvalidWeight { name: "alpha", .. })));
+}
+
+#[test]
+fn brute_refuses_large() {
+    let p = Problem::new(10, 4, vec![pc(0.5, 0.5); 40], 1.0, 1.0, ForceOver::Assigned).unwrap();
+    let e = solve_brute(&p, 1000).unwrap_err();
+    assert_eq!(e, AssignError::TooLarge { n_uavs: 10, n_targets: 4, size: 1 << 20, limit: 1000 });
+    assert!(e.to_string().contains("1048576") && e.to_string().contains("1000"));
+}
+
+#[test]
+fn degenerate_sizes() {
+    // N = 1, M = 1.
+    let p = Problem::new(1, 1, vec![pc(0.2, 0.4)], 1.0, 1.0, ForceOver::Assigned).unwrap();
+    let a = solve_exact(&p).unwrap();
+    assert_eq!(a.targets, vec![Some(0)]);
+    assert_relative_eq!(a.objective, 0.6 + 1.0 + 1.0, max_relative = 1e-15);
+    // Nobody reaches anything.
+    let p = Problem::new(2, 3, vec![None; 6], 1.0, 1.0, ForceOver::All).unwrap();
+    let a = solve_exact(&p).unwrap();
+    assert_eq!(a.targets, vec![None, None]);
+    assert_eq!(a.unassigned, vec![0, 1]);
+    assert_relative_eq!(a.objective, 4.0 * g(0), max_relative = 1e-15);
+    assert_eq!(a, solve_brute(&p, 10).unwrap());
+    assert_eq!(pattern_table(&p).unwrap(), pattern_table_brute(&p, 10).unwrap());
+    // M > N.
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let p = random_problem(&mut rng, 2, 6, ForceOver::Assigned, 0.0, false);
+    assert_eq!(solve_exact(&p).unwrap(), solve_brute(&p, BRUTE_FORCE_LIMIT).unwrap());
+}
+
+#[test]
+fn pattern_count_values() {
+    let mk = |n: usize, m: usize| {
+        Problem::new(n, m, vec![pc(0.5, 0.5); n * m], 1.0, 1.0, ForceOver::Assigned).unwrap()
+    };
+    assert_eq!(pattern_count(&mk(6, 6)), 11);
+    assert_eq!(pattern_count(&mk(8, 5)), 18);
+    assert_eq!(pattern_count(&mk(30, 10)), 3590);
+    assert_eq!(pattern_count(&mk(100, 10)), 6_292_069);
+    let e = pattern_table(&mk(100, 10)).unwrap_err();
+    assert!(matches!(e, AssignError::TooManyPatterns { count: 6_292_069, .. }));
+    // The table's order: n ascending, then pattern descending.
+    let t = pattern_table(&mk(6, 6)).unwrap();
+    let pats: Vec<Vec<usize>> = t.iter().map(|r| r.pattern.clone()).collect();
+    assert_eq!(pats[..5], [vec![6], vec![5, 1], vec![4, 2], vec![3, 3], vec![4, 1, 1]]);
+    assert_eq!(pats.len(), 11);
+}
+
+/// A random problem: costs uniform in [0, 1] or on the grid {0, 0.25, …, 1}; each pair
+/// unreachable with probability `p_unreach`.
+fn random_problem(
+    rng: &mut ChaCha8Rng,
+    n: usize,
+    m: usize,
+    force_over: ForceOver,
+    p_unreach: f64,
+    grid: bool,
+) -> Problem {
+    let mut draw = |rng: &mut ChaCha8Rng| {
+        if grid { rng.random_range(0..=4) as f64 * 0.25 } else { rng.random::<f64>() }
+    };
+    let costs = (0..n * m)
+        .map(|_| {
+            if rng.random::<f64>() < p_unreach {
+                None
+            } else {
+                let t = draw(rng);
+                let l = draw(rng);
+                pc(t, l)
+            }
+        })
+        .collect();
+    let (alpha, beta) = if grid { (1.0, 1.0) } else { (rng.random::<f64>(), rng.random::<f64>()) };
+    Problem::new(n, m, costs, alpha, beta, force_over).unwrap()
+}
+
+fn compare(p: &Problem, label: &str) {
+    let fast = solve_exact(p).unwrap();
+    let slow = solve_brute(p, BRUTE_FORCE_LIMIT).unwrap();
+    assert_relative_eq!(fast.objective, slow.objective, max_relative = 1e-12);
+    assert_eq!(fast.targets, slow.targets, "{label}: {p:?}");
+    assert_eq!(fast, slow, "{label}");
+    let fast_t = pattern_table(p).unwrap();
+    let slow_t = pattern_table_brute(p, BRUTE_FORCE_LIMIT).unwrap();
+    assert_eq!(fast_t.len(), slow_t.len(), "{label}: pattern count");
+    for (a, b) in fast_t.iter().zip(&slow_t) {
+        assert_eq!(a.pattern, b.pattern, "{label}");
+        assert_relative_eq!(a.objective, b.objective, max_relative = 1e-12);
+        assert_eq!(a.targets, b.targets, "{label}: pattern {:?}", a.pattern);
+    }
+    // The optimum is the best row of the table.
+    let row = fast_t.iter().find(|r| r.pattern == fast.pattern).unwrap();
+    assert_eq!(row.targets, fast.targets, "{label}");
+}
+
+#[test]
+fn exact_matches_brute_on_random_instances() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5eed_a551);
+    let mut count = 0;
+    for k in 0..1200 {
+        let n = rng.random_range(1..=8);
+        let m = rng.random_range(1..=5);
+        let force_over = if k % 2 == 0 { ForceOver::Assigned } else { ForceOver::All };
+        let p_unreach = [0.0, 0.0, 0.2, 0.5][(k / 2) % 4];
+        let grid = (k / 8) % 2 == 1;
+        let p = random_problem(&mut rng, n, m, force_over, p_unreach, grid);
+        compare(&p, &format!("instance {k} (N={n}, M={m}, {force_over:?}, unreach {p_unreach}, grid {grid})"));
+        count += 1;
+    }
+    assert_eq!(count, 1200);
+}
+
+/// Many UAVs reaching nothing, and all-equal costs (every assignment of a pattern ties).
+#[test]
+fn exact_matches_brute_on_degenerate_instances() {
+    let mut rng = ChaCha8Rng::seed_from_u64(99);
+    for k in 0..100 {
+        let n = rng.random_range(1..=7);
+        let m = rng.random_range(1..=4);
+        let force_over = if k % 2 == 0 { ForceOver::Assigned } else { ForceOver::All };
+        let mut costs: Vec<Option<PairCost>> = (0..n * m)
+            .map(|_| if rng.random::<f64>() < 0.3 { None } else { pc(0.5, 0.25) })
+            .collect();
+        // Knock out one UAV entirely.
+        let dead = rng.random_range(0..n);
+        for c in &mut costs[dead * m..(dead + 1) * m] {
+            *c = None;
+        }
+        let p = Problem::new(n, m, costs, 1.0, 1.0, force_over).unwrap();
+        assert!(p.unreachable_uavs().contains(&dead));
+        compare(&p, &format!("degenerate {k}"));
+        let a = solve_exact(&p).unwrap();
+        assert_eq!(a.targets[dead], None);
+        assert!(a.unassigned.contains(&dead));
+    }
+}
+
+#[test]
+fn equal_costs_pick_two_balanced_targets() {
+    // Six UAVs, three targets, equal path costs: g(n) favours more targets, Σ g(m(j)) fewer,
+    // and among two targets convexity of g favours balance: (3, 3) wins over (4, 2) and (6).
+    let p = Problem::new(6, 3, vec![pc(0.5, 0.5); 18], 1.0, 1.0, ForceOver::Assigned).unwrap();
+    let a = solve_exact(&p).unwrap();
+    assert_eq!(a.pattern, vec![3, 3]);
+    assert_eq!(a.targets, vec![Some(0), Some(0), Some(0), Some(1), Some(1), Some(1)]);
+}
