@@ -21,40 +21,48 @@
 //!
 //! Targets are decided in a fixed order (most UAVs' cheapest target first), include before
 //! exclude. A node has the included set `IN` and the undecided set `U`; its completions are
-//! the `S` with `IN ⊆ S ⊆ IN ∪ U`. Its lower bound is the smaller of two valid bounds:
+//! the `S` with `IN ⊆ S ⊆ IN ∪ U`. Its lower bound is the smaller of a bound for `S = IN` and
+//! one for `S ⊋ IN`; each of those is the larger of two valid bounds. With `μ_i` the cheapest
+//! allowed cost of UAV `i` (over `IN`, resp. `IN ∪ U`) and the regrets `r_ij = c_ij − μ_i ≥ 0`:
 //!
-//! - `S = IN` exactly: `Σ_i min_{j∈IN} c_ij + Σ_{j∈IN} min_i (c_ij − min_{j'∈IN} c_ij')
-//!   + F(|IN|)`;
-//! - `S ⊋ IN`: the same with minima over `IN ∪ U`, plus `min_{|IN| < n ≤ min(|IN|+|U|, N)} F(n)`,
+//! - *balanced*: `Σ_i μ_i + Σ_{j∈IN} min_i r_ij + min_n F(n)`, where `F(n)` is the least force +
+//!   spread cost of any `n` used targets. The loads form a composition of the `N` assignable
+//!   UAVs into `n` positive parts and `φ` is convex, so the balanced composition is cheapest:
+//!   `F(n) = r·φ(q+1) + (n−r)·φ(q) + g(n) (+ M·g(0))`, `q = ⌊N/n⌋`, `r = N mod n`. The regret
+//!   term holds because the targets of `IN` each need a UAV, and distinct targets distinct UAVs.
+//! - *per target*: write `f = Σ_i μ_i + Σ_{j∈S} (φ(m(j)) + Σ_{i on j} r_ij) + g(n) (+ M·g(0))`.
+//!   Dropping the disjointness of the UAV sets, target `j` contributes at least
+//!   `h_j = min_{m ≥ 1} (φ(m) + R_j(m))`, `R_j(m)` the sum of its `m` smallest regrets. So
+//!   `f ≥ Σ_i μ_i + Σ_{j∈IN} h_j + min_t (sum of the t smallest h_j over U + g(|IN| + t))`.
 //!
-//! where `F(n)` is the least force + spread cost of any `n` used targets: the loads of a
-//! composition of the `N` assignable UAVs into `n` positive parts, and by convexity of `φ` the
-//! balanced composition is the cheapest, so `F(n) = r·φ(q+1) + (n−r)·φ(q) + g(n)` with
-//! `q = ⌊N/n⌋`, `r = N mod n`. The regret term is valid because the targets of `IN` each need a
-//! UAV and distinct targets need distinct UAVs. A node is pruned when its bound exceeds the
-//! incumbent (plus [`BOUND_SLACK`](super::BOUND_SLACK) for rounding, so pruning never removes an
-//! optimum); a leaf (all targets decided) solves the flow for `S = IN` and evaluates `f` with
-//! the shared evaluation. Hence the incumbent at the end is the optimum `f*`.
+//! A node is pruned when its bound exceeds the tie threshold of the incumbent (plus
+//! [`BOUND_SLACK`](super::BOUND_SLACK) for rounding, so pruning never removes an optimum or a
+//! tied assignment); a leaf (all targets decided) solves the flow for `S = IN` and evaluates
+//! `f` with the shared evaluation. Hence the incumbent at the end is the optimum `f*`, and every
+//! set whose flow value is within the tie threshold of `f*` was reached and recorded.
 //!
 //! # Lexicographic canonicalisation
 //!
 //! With `T = tie_threshold(f*)` the answer is the lexicographically smallest assignment with
-//! `f ≤ T`. It is built UAV by UAV: for UAV `i` (prefix already fixed) try its reachable targets
+//! `f ≤ T`. An assignment using exactly the set `S` has `f ≥` the flow value of `S`, so every
+//! such assignment uses one of the recorded sets with flow value `≤ T`. For each of them the
+//! smallest is built UAV by UAV: for UAV `i` (prefix already fixed) try its reachable targets
 //! `j` below the current witness's choice in ascending order, each by restricting UAV `i` to `j`
-//! and asking the same branch and bound whether some completion has `f ≤ T` (it stops at the
-//! first such leaf, which becomes the new witness). The first `j` that succeeds is the
-//! lexicographically smallest feasible choice given the prefix; if none does, the witness's own
-//! choice is it. Then UAV `i` is fixed and the next UAV follows. By induction the result is the
-//! lexicographically smallest assignment with `f ≤ T`, the same rule brute force applies. Most
-//! tries are rejected by the root bound alone.
+//! and solving the flow for `S` again (after a cheap bound check); the first `j` whose
+//! restricted optimum has `f ≤ T` is the smallest feasible choice given the prefix and its flow
+//! solution becomes the witness; if none does, the witness's own choice is it. Then UAV `i` is
+//! fixed and the next UAV follows. By induction the result is the lexicographically smallest
+//! assignment using `S` with `f ≤ T`; the smallest over the recorded sets is the answer, the
+//! same rule brute force applies.
 //!
 //! # Cost
 //!
-//! A flow costs `O(N·(k² + N·k))` for `k = |S|`. The number of flows is at most `2^M − 1` (the
-//! problem is a facility-location problem with convex loads, NP-hard in general), but the
-//! bound prunes almost everything when path costs dominate (large `N/M`): excluding a target
-//! costs the regrets of the UAVs that prefer it. The canonicalisation adds at most
-//! `Σ_i |reach(i)|` oracle calls, almost all closed by the root bound. Exactness holds up to
+//! A flow costs `O(N·(k² + N·k))` for `k = |S|`; a node's bound `O(M·N log N)`. The number of
+//! leaves is at most `2^M − 1` (the problem is a facility-location problem with convex loads,
+//! NP-hard in general), but the bounds prune almost everything when path costs dominate
+//! (`N ≫ M`): excluding a target costs the regrets of the UAVs that prefer it. The hard regime
+//! is `N ≈ M…2M` with `M ≥ 20`. The canonicalisation adds at most `Σ_i |reach(i)|` flows per
+//! tied set (usually one set), almost all closed by the cheap bound. Exactness holds up to
 //! floating-point rounding of the costs (differences below ~1e-14 relative are not resolved),
 //! far below [`TIE_TOLERANCE`](super::TIE_TOLERANCE).
 
@@ -75,20 +83,32 @@ pub(crate) fn solve_targets(p: &Problem) -> Vec<Option<usize>> {
     if active.is_empty() {
         return full;
     }
-    let mut cost = p.cost_matrix().to_vec();
+    let cost = p.cost_matrix().to_vec();
     let mut search = Search::new(p, &active);
-    let Some((fstar, mut witness)) = search.run(&cost, Goal::Minimise) else {
-        // Unreachable in practice: every assignable UAV alone on its own targets is feasible
-        // (S = the targets used by "each UAV to its cheapest target").
+    let Some(fstar) = search.run(&cost) else {
+        // Unreachable in practice: "each UAV to its cheapest target" is always feasible.
         unreachable_fallback(p, &active, &mut full);
         return full;
     };
     let thr = tie_threshold(fstar);
-    canonicalise(p, &active, &mut cost, &mut witness, |c| {
-        search.run(c, Goal::Within(thr)).map(|(_, w)| w)
-    });
-    for (q, &i) in active.iter().enumerate() {
-        full[i] = Some(witness[q]);
+    // Every set S holding a tied assignment has flow value ≤ thr and was collected.
+    let candidates: Vec<(Vec<usize>, Vec<usize>)> = std::mem::take(&mut search.collected)
+        .into_iter()
+        .filter(|(_, _, f)| *f <= thr)
+        .map(|(set, w, _)| (set, w))
+        .collect();
+    let mut best: Option<Vec<usize>> = None;
+    for (set, mut witness) in candidates {
+        let mut c = cost.clone();
+        canonicalise(p, &active, &mut c, &mut witness, |c| search.set_within(c, &set, thr));
+        if best.as_ref().is_none_or(|b| witness < *b) {
+            best = Some(witness);
+        }
+    }
+    if let Some(w) = best {
+        for (q, &i) in active.iter().enumerate() {
+            full[i] = Some(w[q]);
+        }
     }
     full
 }
@@ -149,12 +169,11 @@ fn restrict(row: &mut [f64], saved: &[f64], j: usize) {
     row[j] = saved[j];
 }
 
+/// Which per-depth minima the regrets are taken against.
 #[derive(Clone, Copy, Debug)]
-pub(crate) enum Goal {
-    /// Find the least `f`.
-    Minimise,
-    /// Find any assignment with `f ≤` the threshold.
-    Within(f64),
+enum Mins {
+    In(usize),
+    All(usize),
 }
 
 /// Branch-and-bound state, reusable across runs on the same problem.
@@ -172,15 +191,20 @@ pub(crate) struct Search<'p> {
     /// Per depth: min over IN ∪ U and over IN of each active UAV's cost.
     min_all: Vec<f64>,
     min_in: Vec<f64>,
+    /// `φ(m)` of the module docs, index `m` (0 unused).
+    phi: Vec<f64>,
+    /// The constant `M·g(0)` (ForceOver::All) or 0.
+    constant: f64,
+    regrets: Vec<f64>,
+    h_buf: Vec<f64>,
     flow: FlowWork,
     out: Vec<usize>,
     targets_buf: Vec<Option<usize>>,
     counts: Vec<usize>,
-    // Run state.
+    // Run state: the incumbent, and every leaf (set, flow solution, f) that was within the
+    // tie threshold of the incumbent when found.
     bound: f64,
-    goal_min: bool,
-    best: Option<(f64, Vec<usize>)>,
-    stop: bool,
+    collected: Vec<(Vec<usize>, Vec<usize>, f64)>,
 }
 
 impl<'p> Search<'p> {
@@ -214,8 +238,13 @@ impl<'p> Search<'p> {
         }
         let mut order: Vec<usize> = (0..nt).collect();
         order.sort_by_key(|&j| (std::cmp::Reverse(fav[j]), j));
+        let phi = (0..=n_act + 1).map(|m| p.gt(m) - g0).collect();
         Search {
             p,
+            phi,
+            constant: nt as f64 * g0,
+            regrets: Vec::with_capacity(n_act),
+            h_buf: Vec::with_capacity(nt),
             active: active.to_vec(),
             n_act,
             force_lb,
@@ -230,61 +259,160 @@ impl<'p> Search<'p> {
             targets_buf: vec![None; p.n_uavs()],
             counts: vec![0; nt],
             bound: f64::INFINITY,
-            goal_min: true,
-            best: None,
-            stop: false,
+            collected: Vec::new(),
         }
     }
 
     /// Runs the branch and bound on the working cost matrix `cost` (a restriction of the
     /// problem's). Returns `(f, targets per active UAV)` of the best leaf (Minimise) or of the
     /// first leaf with `f ≤` the threshold (Within), or None when there is none.
-    pub(crate) fn run(&mut self, cost: &[f64], goal: Goal) -> Option<(f64, Vec<usize>)> {
+    pub(crate) fn run(&mut self, cost: &[f64]) -> Option<f64> {
         let nt = self.p.n_targets();
         self.status.fill(0);
         self.in_set.clear();
-        self.best = None;
-        self.stop = false;
-        match goal {
-            Goal::Minimise => {
-                self.goal_min = true;
-                self.bound = f64::INFINITY;
-            }
-            Goal::Within(t) => {
-                self.goal_min = false;
-                self.bound = t;
-            }
-        }
+        self.collected.clear();
+        self.bound = f64::INFINITY;
         for (q, &i) in self.active.iter().enumerate() {
             let row = &cost[i * nt..(i + 1) * nt];
             self.min_all[q] = row.iter().copied().fold(f64::INFINITY, f64::min);
             self.min_in[q] = f64::INFINITY;
         }
         self.dfs(cost, 0);
-        self.best.take()
+        (self.bound < f64::INFINITY).then_some(self.bound)
     }
 
-    fn lower_bound(&self, cost: &[f64], depth: usize) -> f64 {
+    /// Whether some assignment using exactly the targets of `set` (each at least once) has
+    /// `f ≤ thr` on the working matrix `cost`; returns it (per active UAV) if so.
+    fn set_within(&mut self, cost: &[f64], set: &[usize], thr: f64) -> Option<Vec<usize>> {
+        let nt = self.p.n_targets();
+        let na = self.n_act;
+        // Cheap bound first: each UAV's cheapest allowed target in the set, plus the
+        // least regret per target, plus F(|S|).
+        let mut path = 0.0;
+        for (q, &i) in self.active.iter().enumerate() {
+            let m = set.iter().map(|&j| cost[i * nt + j]).fold(f64::INFINITY, f64::min);
+            self.min_in[q] = m;
+            path += m;
+        }
+        if path == f64::INFINITY || set.len() > na {
+            return None;
+        }
+        for &j in set {
+            let mut r = f64::INFINITY;
+            for (q, &i) in self.active.iter().enumerate() {
+                r = r.min(cost[i * nt + j] - self.min_in[q]);
+            }
+            path += r;
+        }
+        let cutoff = with_slack(thr);
+        if path + self.force_lb[set.len()] > cutoff {
+            return None;
+        }
+        let mut s = self.min_in[..na].iter().sum::<f64>() + self.p.gt(set.len()) + self.constant;
+        for &j in set {
+            s += self.target_bound(cost, j, Mins::In(0));
+        }
+        if s > cutoff {
+            return None;
+        }
+        let loads = Loads::Convex { marginal: &self.marginal };
+        if !self.flow.solve(cost, nt, &self.active, set, loads, &mut self.out) {
+            return None;
+        }
+        self.targets_buf.fill(None);
+        for (q, &i) in self.active.iter().enumerate() {
+            self.targets_buf[i] = Some(self.out[q]);
+        }
+        let f = eval(self.p, &self.targets_buf, &mut self.counts).total;
+        (f <= thr).then(|| self.out.clone())
+    }
+
+    /// The node's lower bound; `cutoff`: once the bound is known to exceed it, the cheap part
+    /// is returned without computing the per-target part.
+    fn lower_bound(&mut self, cost: &[f64], depth: usize, cutoff: f64) -> f64 {
         let nt = self.p.n_targets();
         let na = self.n_act;
         let a = self.in_set.len();
         let u = nt - depth;
-        let mins_all = &self.min_all[depth * na..(depth + 1) * na];
-        let mins_in = &self.min_in[depth * na..(depth + 1) * na];
         let mut lb = f64::INFINITY;
         // S = IN.
         if a >= 1 && a <= na {
-            let path = self.path_bound(cost, mins_in);
-            lb = lb.min(path + self.force_lb[a]);
+            let mins = depth * na..(depth + 1) * na;
+            let old = self.path_bound(cost, &self.min_in[mins.clone()]) + self.force_lb[a];
+            if old > cutoff {
+                lb = lb.min(old);
+            } else {
+                let mut s = self.min_in[mins.clone()].iter().sum::<f64>() + self.p.gt(a) + self.constant;
+                for k in 0..a {
+                    let j = self.in_set[k];
+                    s += self.target_bound(cost, j, Mins::In(depth));
+                }
+                lb = lb.min(old.max(s));
+            }
         }
         // S ⊋ IN.
         let hi = (a + u).min(na).min(self.force_lb.len() - 1);
         if u > 0 && a < hi {
+            let mins = depth * na..(depth + 1) * na;
             let force = self.force_lb[a + 1..=hi].iter().copied().fold(f64::INFINITY, f64::min);
-            let path = self.path_bound(cost, mins_all);
-            lb = lb.min(path + force);
+            let old = self.path_bound(cost, &self.min_all[mins.clone()]) + force;
+            if old > cutoff {
+                lb = lb.min(old);
+            } else {
+                let mut s = self.min_all[mins].iter().sum::<f64>() + self.constant;
+                for k in 0..a {
+                    let j = self.in_set[k];
+                    s += self.target_bound(cost, j, Mins::All(depth));
+                }
+                let mut hu = std::mem::take(&mut self.h_buf);
+                hu.clear();
+                for k in depth..nt {
+                    let j = self.order[k];
+                    hu.push(self.target_bound(cost, j, Mins::All(depth)));
+                }
+                hu.sort_unstable_by(f64::total_cmp);
+                let mut best = f64::INFINITY;
+                let mut acc = 0.0;
+                for (t, &h) in hu.iter().enumerate().take(hi - a) {
+                    acc += h;
+                    best = best.min(acc + self.p.gt(a + t + 1));
+                }
+                self.h_buf = hu;
+                lb = lb.min(old.max(s + best));
+            }
         }
         lb
+    }
+
+    /// The per-target bound `h_j = min_{m ≥ 1} (φ(m) + R_j(m))`, `R_j(m)` the sum of the `m`
+    /// smallest regrets `c_ij − mins[i]` over all UAVs (module docs), `+∞` when no UAV may
+    /// take `j`.
+    fn target_bound(&mut self, cost: &[f64], j: usize, mins: Mins) -> f64 {
+        let nt = self.p.n_targets();
+        let na = self.n_act;
+        let mins = match mins {
+            Mins::In(d) => &self.min_in[d * na..(d + 1) * na],
+            Mins::All(d) => &self.min_all[d * na..(d + 1) * na],
+        };
+        self.regrets.clear();
+        for (q, &i) in self.active.iter().enumerate() {
+            let c = cost[i * nt + j];
+            if c < f64::INFINITY {
+                self.regrets.push(c - mins[q]);
+            }
+        }
+        self.regrets.sort_unstable_by(f64::total_cmp);
+        let floor = self.phi[na];
+        let mut best = f64::INFINITY;
+        let mut acc = 0.0;
+        for (m, &r) in self.regrets.iter().enumerate() {
+            acc += r;
+            best = best.min(self.phi[m + 1] + acc);
+            if acc + floor >= best {
+                break;
+            }
+        }
+        best
     }
 
     /// `Σ_i mins[i] + Σ_{j∈IN} min_i (c_ij − mins[i])`, `+∞` when some UAV or IN target has
@@ -312,11 +440,9 @@ impl<'p> Search<'p> {
     }
 
     fn dfs(&mut self, cost: &[f64], depth: usize) {
-        if self.stop {
-            return;
-        }
-        let lb = self.lower_bound(cost, depth);
-        if lb == f64::INFINITY || lb > with_slack(self.bound) {
+        let cutoff = with_slack(tie_threshold(self.bound));
+        let lb = self.lower_bound(cost, depth, cutoff);
+        if lb == f64::INFINITY || lb > cutoff {
             return;
         }
         let nt = self.p.n_targets();
@@ -340,10 +466,6 @@ impl<'p> Search<'p> {
         self.in_set.push(t);
         self.dfs(cost, depth + 1);
         self.in_set.pop();
-        if self.stop {
-            self.status[t] = 0;
-            return;
-        }
         // Exclude t.
         self.status[t] = 2;
         {
@@ -384,14 +506,12 @@ impl<'p> Search<'p> {
             self.targets_buf[i] = Some(self.out[q]);
         }
         let f = eval(self.p, &self.targets_buf, &mut self.counts).total;
-        if self.goal_min {
-            if f < self.bound {
-                self.bound = f;
-                self.best = Some((f, self.out.clone()));
-            }
-        } else if f <= self.bound {
-            self.best = Some((f, self.out.clone()));
-            self.stop = true;
+        if f <= tie_threshold(self.bound) {
+            self.collected.push((self.in_set.clone(), self.out.clone(), f));
+        }
+        if f < self.bound {
+            self.bound = f;
         }
     }
 }
+

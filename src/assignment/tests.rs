@@ -134,8 +134,10 @@ fn pattern_count_values() {
     assert_eq!(pats.len(), 11);
 }
 
-/// A random problem: costs uniform in [0, 1] or on the grid {0, 0.25, …, 1}; each pair
-/// unreachable with probability `p_unreach`.
+/// A random problem: costs uniform in [0, 1] (random weights) or, with `alpha = beta = 1`, on
+/// the grid {0, 0.25, …, 1} (many exact ties); each pair unreachable with probability
+/// `p_unreach`. Among the 1200 instances of the main test, 120 have more than one assignment
+/// tied with the optimum.
 fn random_problem(
     rng: &mut ChaCha8Rng,
     n: usize,
