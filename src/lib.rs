@@ -9,6 +9,7 @@
 //! [`assignment`] → [`trajectory`] → [`sim`] → [`export`].
 
 pub mod assignment;
+pub mod decide;
 pub mod export;
 pub mod field;
 pub mod generate;
