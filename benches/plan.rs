@@ -3,7 +3,7 @@
 
 use uavcoop::generate::{GenerateParams, generate};
 use uavcoop::geom::Vec2;
-use uavcoop::plan::{Planner, plan_scenario};
+use uavcoop::plan::{Planner, plan_paths};
 use uavcoop::scenario::Scenario;
 
 fn main() {
@@ -20,7 +20,7 @@ fn scenario(threats: usize) -> Scenario {
 #[divan::bench(args = [1_000, 10_000, 100_000], sample_count = 5)]
 fn plan_core(b: divan::Bencher, threats: usize) {
     let s = scenario(threats);
-    b.bench(|| plan_scenario(&s).expect("plans"));
+    b.bench(|| plan_paths(&s).expect("plans"));
 }
 
 /// Triangulation and field build only.

@@ -6,13 +6,13 @@
 //! The t = 0 plan, every replan after a pop-up threat and every reassignment after a strike are
 //! all this one function, so a recorded state recomputes the same decision from scratch.
 
-use crate::assignment::{self, AssignError, Assignment, PairCost, Problem, Solver};
+use crate::assignment::{self, AssignError, Assignment, PairCost, PatternBest, Problem, Solver};
 use crate::geom::{Pose, Vec2};
 use crate::plan::{PathSet, Planner, Timings};
 use crate::scenario::Scenario;
 use crate::graph::{Graph, NodeKind};
 use crate::trajectory::{self, Quality, Trajectory, Waypoint};
-use crate::triangulation::{NONE, Triangulation};
+use crate::triangulation::{NONE, Triangulation, TriangulationError};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -101,15 +101,18 @@ pub fn keep_out(tri: &Triangulation, graph: &Graph, nodes: &[u32], traj: &Trajec
             let step = if r > ARC_CHORD_SAGITTA { 2.0 * (1.0 - ARC_CHORD_SAGITTA / r).acos() * r } else { p.length };
             let n = ((p.length / step).ceil() as usize).clamp(1, 4096);
             let mut a = p.start;
+            let mut arc_tris: Vec<usize> = Vec::new();
             for k in 1..=n {
                 let b = p.pose_at(p.length * k as f64 / n as f64).position;
                 buf.clear();
                 tri.triangles_crossed(a, b, &mut buf);
-                met.extend_from_slice(&buf);
+                arc_tris.extend_from_slice(&buf);
                 a = b;
             }
-            let around: Vec<usize> = met.iter().flat_map(|&t| tri.neighbours(t)).collect();
-            met.extend(around);
+            arc_tris.sort_unstable();
+            arc_tris.dedup();
+            met.extend(arc_tris.iter().flat_map(|&t| tri.neighbours(t)));
+            met.extend_from_slice(&arc_tris);
         }
     }
     met.sort_unstable();
@@ -151,6 +154,48 @@ pub enum DecideError {
     /// The assignment stage refused (e.g. brute force above its size limit).
     #[error(transparent)]
     Assignment(#[from] AssignError),
+    /// The triangulation refused a position.
+    #[error(transparent)]
+    Triangulation(#[from] TriangulationError),
+}
+
+/// The t = 0 plan of a scenario (SPEC §7): the decision for all UAVs among all targets, and the
+/// best assignment of every vehicle pattern (the paper's Fig. 9).
+#[derive(Clone, Debug)]
+pub struct MissionPlan {
+    /// The scenario as understood.
+    pub scenario: Scenario,
+    /// Triangulation and threat field of the known threats.
+    pub planner: Planner,
+    /// The decision: paths, costs, assignment, routes.
+    pub decision: Decision,
+    /// The per-pattern table, or why it was not computed (too many patterns).
+    pub patterns: Result<Vec<PatternBest>, String>,
+    /// Stage times (s).
+    pub timings: Timings,
+}
+
+/// Plan a scenario's t = 0 decision with the given assignment solver.
+pub fn plan_mission(s: &Scenario, solver: Solver) -> Result<MissionPlan, DecideError> {
+    let clock = Instant::now();
+    let mut planner = Planner::for_scenario(s)?;
+    let agents: Vec<Agent> = s
+        .uavs
+        .iter()
+        .enumerate()
+        .map(|(uav, u)| Agent { uav, pose: Pose::new(u.position, u.heading) })
+        .collect();
+    let targets: Vec<usize> = (0..s.targets.len()).collect();
+    let decision = planner.decide(s, &agents, &targets, Targeting::Assign(solver))?;
+    let t_patterns = Instant::now();
+    let patterns = match &decision.assignment {
+        Some((problem, _)) => assignment::pattern_table(problem).map_err(|e| e.to_string()),
+        None => Ok(Vec::new()),
+    };
+    let mut timings = decision.timings;
+    timings.assignment += t_patterns.elapsed().as_secs_f64();
+    timings.total = clock.elapsed().as_secs_f64();
+    Ok(MissionPlan { scenario: s.clone(), planner, decision, patterns, timings })
 }
 
 impl Planner {

@@ -213,36 +213,16 @@ pub fn pair_path(g: &Graph, nodes: &[u32], weight: f64) -> PairPath {
     PairPath { waypoints, weight, threat, length }
 }
 
-/// Why a plan could not be made.
-#[derive(Debug, thiserror::Error)]
-pub enum PlanError {
-    /// The triangulation refused a position.
-    #[error(transparent)]
-    Triangulation(#[from] TriangulationError),
-}
-
-/// The t = 0 plan of a scenario: triangulation, graph, paths and costs (and, as the later stages
-/// land, the assignment and the trajectories).
-#[derive(Clone, Debug)]
-pub struct MissionPlan {
-    /// The scenario as understood.
-    pub scenario: Scenario,
-    /// Triangulation and threat field.
-    pub planner: Planner,
-    /// Graph, paths and costs.
-    pub paths: PathSet,
-    /// Stage times (s).
-    pub timings: Timings,
-}
-
-/// Plan a scenario's t = 0 decision.
-pub fn plan_scenario(s: &Scenario) -> Result<MissionPlan, PlanError> {
+/// The planning core of a scenario's t = 0 state: triangulation, field, graph, every pair's
+/// optimal path and the costs (SPEC §2–§3). [`crate::decide::plan_mission`] goes on to the
+/// assignment and the trajectories.
+pub fn plan_paths(s: &Scenario) -> Result<(Planner, PathSet, Timings), TriangulationError> {
     let clock = Instant::now();
     let mut planner = Planner::for_scenario(s)?;
     let starts: Vec<Vec2> = s.uavs.iter().map(|u| u.position).collect();
     let targets: Vec<Vec2> = s.targets.iter().map(|t| t.position).collect();
     let paths = planner.paths(&starts, &targets);
-    let mut timings = planner.timings;
+    let mut timings = std::mem::take(&mut planner.timings);
     timings.total = clock.elapsed().as_secs_f64();
-    Ok(MissionPlan { scenario: s.clone(), planner, paths, timings })
+    Ok((planner, paths, timings))
 }

@@ -5,7 +5,7 @@ use std::time::Instant;
 use uavcoop::field::threat_cost_direct;
 use uavcoop::generate::{GenerateParams, generate};
 use uavcoop::geom::Vec2;
-use uavcoop::plan::{Timings, plan_scenario};
+use uavcoop::plan::{Timings, plan_paths};
 
 /// Mean threat spacing (m) of benchmark scenarios: the region grows with the threat count.
 const SPACING: f64 = 300.0;
@@ -45,12 +45,11 @@ pub fn plan(threats: usize, uavs: usize, targets: usize, runs: usize, seed: u64)
     let mut points = 0;
     for _ in 0..runs {
         let clock = Instant::now();
-        let p = plan_scenario(&s)?;
-        let mut t = p.timings;
+        let (planner, paths, mut t) = plan_paths(&s)?;
         t.total = clock.elapsed().as_secs_f64();
-        graph_nodes = p.paths.graph.num_nodes();
-        edges = p.paths.graph.edges.len();
-        points = p.paths.graph.num_midpoints() + p.planner.triangulation.num_triangles();
+        graph_nodes = paths.graph.num_nodes();
+        edges = paths.graph.edges.len();
+        points = paths.graph.num_midpoints() + planner.triangulation.num_triangles();
         all.push(t);
     }
     let m = |f: fn(&Timings) -> f64| median(all.iter().map(f).collect());

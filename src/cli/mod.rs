@@ -6,6 +6,7 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use uavcoop::export::{self, json};
+use uavcoop::assignment::Solver;
 use uavcoop::scenario::{self, Format, Scenario, ScenarioError};
 
 /// The paper's mission (SPEC §8), the default input of every command.
@@ -113,8 +114,9 @@ fn run(cli: &Cli) -> Result<(), Failure> {
     match &cli.command {
         Command::Plan { scenario, out } => {
             let s = load(scenario.as_deref())?;
-            let plan = uavcoop::plan::plan_scenario(&s).map_err(|e| Failure::Input(e.into()))?;
-            let doc = json::PlanDoc::new(&plan);
+            let solver = Solver::Exact;
+            let plan = uavcoop::decide::plan_mission(&s, solver).map_err(|e| Failure::Input(e.into()))?;
+            let doc = json::PlanDoc::new(&plan, solver);
             let files = vec![("plan.json".to_string(), json::to_bytes(&doc))];
             export::write_all(out, &files).with_context(|| format!("writing {}", out.display()))?;
             if !cli.quiet {
@@ -123,9 +125,9 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                     s.name,
                     s.threats.len(),
                     plan.planner.triangulation.num_triangles(),
-                    plan.paths.graph.num_nodes(),
-                    plan.paths.paths.iter().filter(|p| p.is_some()).count(),
-                    plan.paths.paths.len()
+                    plan.decision.paths.graph.num_nodes(),
+                    plan.decision.paths.paths.iter().filter(|p| p.is_some()).count(),
+                    plan.decision.paths.paths.len()
                 );
                 println!("wrote {}", out.join("plan.json").display());
             }

@@ -147,6 +147,105 @@ pub fn to_bytes<T: Serialize>(doc: &T) -> Vec<u8> {
 /// `timings` as in FORMATS.md.
 pub type TimingsDoc = Timings;
 
+/// `assignment`: one target id per UAV (`null`: reaches no target), the objective, its parts,
+/// and the per-pattern table.
+#[derive(Clone, Debug, Serialize)]
+pub struct AssignmentDoc {
+    /// Target id per UAV, scenario order.
+    pub targets: Vec<Option<String>>,
+    /// Eq. 3 at the optimum.
+    pub objective: f64,
+    /// Its parts: path costs, force, spread.
+    pub parts: crate::assignment::ObjectiveParts,
+    /// The solver that produced it.
+    pub solver: String,
+    /// Ids of UAVs that reach no target (left out of Eq. 3).
+    pub unassigned: Vec<String>,
+    /// The vehicle pattern of the optimum (sorted counts, descending).
+    pub pattern: Vec<usize>,
+    /// Per vehicle pattern, its best assignment (paper Fig. 9).
+    pub patterns: Vec<PatternDoc>,
+    /// Why `patterns` is empty, when it was not computed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub patterns_note: Option<String>,
+}
+
+/// One row of the per-pattern table.
+#[derive(Clone, Debug, Serialize)]
+pub struct PatternDoc {
+    /// Sorted counts, descending, e.g. `[4, 2]`.
+    pub pattern: Vec<usize>,
+    /// Target id per UAV.
+    pub targets: Vec<Option<String>>,
+    /// Eq. 3 of that assignment.
+    pub objective: f64,
+}
+
+/// One UAV's route (FORMATS.md `routes`).
+#[derive(Clone, Debug, Serialize)]
+pub struct RouteDoc<'a> {
+    /// UAV id.
+    pub uav: &'a str,
+    /// Target id.
+    pub target: &'a str,
+    /// Waypoints: position, the Delaunay edge's endpoints, heading.
+    pub waypoints: &'a [crate::trajectory::Waypoint],
+    /// Trajectory pieces.
+    pub trajectory: &'a crate::trajectory::Trajectory,
+    /// Trajectory quality: length, Dubins-chain ratio, constructions used.
+    pub quality: &'a crate::trajectory::Quality,
+    /// Keep-out figures: length in no-fly triangles and outside the path corridor.
+    pub keep_out: &'a crate::decide::KeepOut,
+}
+
+impl<'a> RouteDoc<'a> {
+    /// The document of a route of scenario `s`.
+    pub fn new(s: &'a Scenario, r: &'a crate::decide::Route) -> Self {
+        RouteDoc {
+            uav: &s.uavs[r.uav].id,
+            target: &s.targets[r.target].id,
+            waypoints: &r.waypoints,
+            trajectory: &r.trajectory,
+            quality: &r.quality,
+            keep_out: &r.keep_out,
+        }
+    }
+}
+
+/// Target ids of an assignment given as columns of a decision's target list.
+fn ids(s: &Scenario, columns: &[usize], targets: &[Option<usize>]) -> Vec<Option<String>> {
+    targets.iter().map(|t| t.map(|c| s.targets[columns[c]].id.clone())).collect()
+}
+
+impl AssignmentDoc {
+    /// The assignment of a decision (with the pattern table of a t = 0 plan).
+    pub fn new(
+        s: &Scenario,
+        d: &crate::decide::Decision,
+        patterns: &Result<Vec<crate::assignment::PatternBest>, String>,
+        solver: crate::assignment::Solver,
+    ) -> Option<Self> {
+        let (_, a) = d.assignment.as_ref()?;
+        let (rows, note) = match patterns {
+            Ok(rows) => (rows.as_slice(), None),
+            Err(why) => (&[][..], Some(why.clone())),
+        };
+        Some(AssignmentDoc {
+            targets: ids(s, &d.targets, &a.targets),
+            objective: a.objective,
+            parts: a.parts,
+            solver: solver.to_string(),
+            unassigned: a.unassigned.iter().map(|&i| s.uavs[d.agents[i].uav].id.clone()).collect(),
+            pattern: a.pattern.clone(),
+            patterns: rows
+                .iter()
+                .map(|r| PatternDoc { pattern: r.pattern.clone(), targets: ids(s, &d.targets, &r.targets), objective: r.objective })
+                .collect(),
+            patterns_note: note,
+        })
+    }
+}
+
 /// `plan.json`.
 #[derive(Clone, Debug, Serialize)]
 pub struct PlanDoc<'a> {
@@ -160,22 +259,29 @@ pub struct PlanDoc<'a> {
     pub graph: GraphDoc,
     /// Per-pair costs.
     pub costs: CostsDoc,
+    /// The optimal assignment and the per-pattern table.
+    pub assignment: Option<AssignmentDoc>,
     /// Stage wall times (s).
     pub timings: Timings,
+    /// One route per assigned UAV.
+    pub routes: Vec<RouteDoc<'a>>,
 }
 
 impl<'a> PlanDoc<'a> {
-    /// The document of a plan.
-    pub fn new(p: &'a crate::plan::MissionPlan) -> Self {
+    /// The document of a t = 0 plan made with `solver`.
+    pub fn new(p: &'a crate::decide::MissionPlan, solver: crate::assignment::Solver) -> Self {
         let tri = &p.planner.triangulation;
-        let g = &p.paths.graph;
+        let d = &p.decision;
+        let g = &d.paths.graph;
         PlanDoc {
             scenario: &p.scenario,
             notes: scenario_notes(&p.scenario),
             triangulation: TriangulationDoc::new(tri, g),
             graph: GraphDoc::new(tri, g),
-            costs: CostsDoc::new(&p.paths.costs),
+            costs: CostsDoc::new(&d.paths.costs),
+            assignment: AssignmentDoc::new(&p.scenario, d, &p.patterns, solver),
             timings: p.timings,
+            routes: d.routes.iter().map(|r| RouteDoc::new(&p.scenario, r)).collect(),
         }
     }
 }
