@@ -122,7 +122,8 @@ pub fn keep_out(tri: &Triangulation, graph: &Graph, nodes: &[u32], traj: &Trajec
         let [a, b, c] = tri.triangle_positions(t);
         traj.length_inside_triangle(a, b, c)
     };
-    let no_fly_length = met.iter().filter(|&&t| graph.no_fly[t]).map(|&t| inside(t)).sum();
+    // `+ 0.0`: an empty f64 sum is -0.0.
+    let no_fly_length = met.iter().filter(|&&t| graph.no_fly[t]).map(|&t| inside(t)).sum::<f64>() + 0.0;
     let in_corridor: f64 = corridor.iter().map(|&t| inside(t)).sum();
     KeepOut { no_fly_length, outside_corridor_length: (traj.length() - in_corridor).max(0.0), corridor }
 }
