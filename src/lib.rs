@@ -17,5 +17,6 @@ pub mod graph;
 pub mod plan;
 pub mod scenario;
 pub mod search;
+pub mod sim;
 pub mod trajectory;
 pub mod triangulation;

@@ -4,7 +4,9 @@
 //! bytes reach the disk, through a temporary file in the destination directory renamed into
 //! place, so a failed or refused run never leaves a partial file.
 
+pub mod csv;
 pub mod json;
+pub mod sim;
 
 use std::io::Write;
 use std::path::Path;

@@ -1,0 +1,272 @@
+//! `sim.json` (FORMATS.md): the scenario, the t = 0 plan, the events, the sampled tracks and the
+//! summary of a [`SimResult`].
+//!
+//! Maps keyed by UAV or target id (`tracks`, `summary.*`, a reassignment's `assignment`) keep
+//! scenario order. Apart from `timings` and `compute_s`, the same result gives the same bytes.
+
+use super::json::{CostsDoc, GraphDoc, TriangulationDoc, scenario_notes, to_bytes};
+use crate::decide::Route;
+use crate::geom::Vec2;
+use crate::plan::Timings;
+use crate::scenario::{Scenario, Threat};
+use crate::sim::{DecisionRecord, EndStatus, EventKind, SimResult, UavFate};
+use crate::trajectory::{Trajectory, Waypoint};
+use serde::ser::{SerializeMap, Serializer};
+use serde::Serialize;
+
+/// A JSON object with keys in the given order.
+struct Ordered<V>(Vec<(String, V)>);
+
+impl<V: Serialize> Serialize for Ordered<V> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
+}
+
+/// One route as in `plan.json`.
+#[derive(Serialize)]
+struct RouteDoc<'a> {
+    uav: &'a str,
+    target: &'a str,
+    waypoints: &'a [Waypoint],
+    trajectory: &'a Trajectory,
+}
+
+fn route_doc<'a>(s: &'a Scenario, r: &'a Route) -> RouteDoc<'a> {
+    RouteDoc { uav: &s.uavs[r.uav].id, target: &s.targets[r.target].id, waypoints: &r.waypoints, trajectory: &r.trajectory }
+}
+
+#[derive(Serialize)]
+struct PatternDoc<'a> {
+    pattern: Vec<usize>,
+    targets: Vec<Option<&'a str>>,
+    objective: f64,
+}
+
+#[derive(Serialize)]
+struct AssignmentDoc<'a> {
+    targets: Vec<Option<&'a str>>,
+    objective: f64,
+    unassigned: Vec<&'a str>,
+    patterns: Vec<PatternDoc<'a>>,
+}
+
+#[derive(Serialize)]
+struct PlanDoc<'a> {
+    scenario: &'a Scenario,
+    notes: Vec<String>,
+    triangulation: TriangulationDoc,
+    graph: GraphDoc,
+    costs: CostsDoc,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    assignment: Option<AssignmentDoc<'a>>,
+    timings: Timings,
+    routes: Vec<RouteDoc<'a>>,
+}
+
+#[derive(Serialize)]
+struct UavStateDoc<'a> {
+    id: &'a str,
+    position: Vec2,
+    heading: f64,
+    target: &'a str,
+}
+
+#[derive(Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+enum EventDoc<'a> {
+    PopupDetected {
+        t: f64,
+        popup: usize,
+        threat: Threat,
+        by: Option<&'a str>,
+        by_position: Option<Vec2>,
+    },
+    Replan {
+        t: f64,
+        threats: &'a [Threat],
+        targets: Vec<&'a str>,
+        uavs: Vec<UavStateDoc<'a>>,
+        routes: Vec<RouteDoc<'a>>,
+        unrouted: Vec<&'a str>,
+        compute_s: f64,
+    },
+    Strike {
+        t: f64,
+        uav: &'a str,
+        target: &'a str,
+        effective: bool,
+    },
+    TargetDestroyed {
+        t: f64,
+        target: &'a str,
+    },
+    Reassign {
+        t: f64,
+        assignment: Ordered<&'a str>,
+        objective: Option<f64>,
+        threats: &'a [Threat],
+        targets: Vec<&'a str>,
+        uavs: Vec<UavStateDoc<'a>>,
+        routes: Vec<RouteDoc<'a>>,
+        unrouted: Vec<&'a str>,
+        compute_s: f64,
+    },
+    Hold {
+        t: f64,
+        uav: &'a str,
+        target: &'a str,
+    },
+    End {
+        t: f64,
+        status: EndStatus,
+        reason: &'static str,
+    },
+}
+
+#[derive(Serialize)]
+struct SummaryDoc<'a> {
+    status: EndStatus,
+    reason: &'static str,
+    end_time: f64,
+    destroyed: Ordered<f64>,
+    hits: Ordered<u32>,
+    flown: Ordered<f64>,
+    exposure: Ordered<f64>,
+    fate: Ordered<UavFate>,
+    #[serde(skip)]
+    _s: std::marker::PhantomData<&'a ()>,
+}
+
+#[derive(Serialize)]
+struct SimDoc<'a> {
+    scenario: &'a Scenario,
+    notes: Vec<String>,
+    plan: PlanDoc<'a>,
+    events: Vec<EventDoc<'a>>,
+    tracks: Ordered<Vec<[f64; 4]>>,
+    summary: SummaryDoc<'a>,
+}
+
+/// Notes on the simulation model that a reader of `sim.json` needs.
+pub const SIM_NOTES: [&str; 3] = [
+    "event times are exact crossings/arrivals; tracks are sampled every simulation.sample_dt and at every event",
+    "exposure is the integral of J over time along the flown track with the threats known at each moment (adaptive Gauss-Kronrod, 1e-6 relative)",
+    "reassign = none: a UAV whose target is destroyed holds (leaves the mission); a strike on a destroyed target has effective = false",
+];
+
+fn decision_parts<'a>(s: &'a Scenario, r: &'a DecisionRecord) -> (Vec<&'a str>, Vec<UavStateDoc<'a>>, Vec<RouteDoc<'a>>, Vec<&'a str>) {
+    let targets = r.targets.iter().map(|&j| s.targets[j].id.as_str()).collect();
+    let uavs = r
+        .uavs
+        .iter()
+        .map(|a| UavStateDoc {
+            id: &s.uavs[a.uav].id,
+            position: a.pose.position,
+            heading: a.pose.heading,
+            target: &s.targets[a.target].id,
+        })
+        .collect();
+    let routes = r.routes.iter().map(|x| route_doc(s, x)).collect();
+    let unrouted = r.unrouted.iter().map(|&i| s.uavs[i].id.as_str()).collect();
+    (targets, uavs, routes, unrouted)
+}
+
+/// `sim.json` as bytes (pretty JSON, trailing newline).
+pub fn sim_json(r: &SimResult) -> Vec<u8> {
+    let s = &r.scenario;
+    let d = &r.initial.decision;
+    let tri = &r.initial.planner.triangulation;
+    let tid = |j: usize| s.targets[d.targets[j]].id.as_str();
+    let assignment = d.assignment.as_ref().map(|(problem, a)| AssignmentDoc {
+        targets: a.targets.iter().map(|t| t.map(tid)).collect(),
+        objective: a.objective,
+        unassigned: a.unassigned.iter().map(|&i| s.uavs[d.agents[i].uav].id.as_str()).collect(),
+        patterns: crate::assignment::pattern_table(problem)
+            .unwrap_or_default()
+            .into_iter()
+            .map(|p| PatternDoc { pattern: p.pattern, targets: p.targets.iter().map(|t| t.map(tid)).collect(), objective: p.objective })
+            .collect(),
+    });
+    let plan = PlanDoc {
+        scenario: s,
+        notes: scenario_notes(s),
+        triangulation: TriangulationDoc::new(tri, &d.paths.graph),
+        graph: GraphDoc::new(tri, &d.paths.graph),
+        costs: CostsDoc::new(&d.paths.costs),
+        assignment,
+        timings: d.timings,
+        routes: d.routes.iter().map(|x| route_doc(s, x)).collect(),
+    };
+    let uid = |i: usize| s.uavs[i].id.as_str();
+    let events = r
+        .events
+        .iter()
+        .map(|e| {
+            let t = e.t;
+            match &e.kind {
+                EventKind::PopupDetected { popup, threat, by, by_position } => {
+                    EventDoc::PopupDetected { t, popup: *popup, threat: *threat, by: by.map(uid), by_position: *by_position }
+                }
+                EventKind::Replan(rec) => {
+                    let (targets, uavs, routes, unrouted) = decision_parts(s, rec);
+                    EventDoc::Replan { t, threats: &rec.threats, targets, uavs, routes, unrouted, compute_s: rec.compute_s }
+                }
+                EventKind::Strike { uav, target, effective } => {
+                    EventDoc::Strike { t, uav: uid(*uav), target: &s.targets[*target].id, effective: *effective }
+                }
+                EventKind::TargetDestroyed { target } => EventDoc::TargetDestroyed { t, target: &s.targets[*target].id },
+                EventKind::Reassign { record, objective } => {
+                    let (targets, uavs, routes, unrouted) = decision_parts(s, record);
+                    let assignment = Ordered(
+                        record.routes.iter().map(|x| (s.uavs[x.uav].id.clone(), s.targets[x.target].id.as_str())).collect(),
+                    );
+                    EventDoc::Reassign {
+                        t,
+                        assignment,
+                        objective: objective.is_finite().then_some(*objective),
+                        threats: &record.threats,
+                        targets,
+                        uavs,
+                        routes,
+                        unrouted,
+                        compute_s: record.compute_s,
+                    }
+                }
+                EventKind::Hold { uav, target } => EventDoc::Hold { t, uav: uid(*uav), target: &s.targets[*target].id },
+                EventKind::End { status } => EventDoc::End { t, status: *status, reason: status.reason() },
+            }
+        })
+        .collect();
+    let tracks = Ordered(
+        r.tracks
+            .iter()
+            .enumerate()
+            .map(|(i, tr)| {
+                (s.uavs[i].id.clone(), tr.iter().map(|x| [x.t, x.pose.position.x, x.pose.position.y, x.pose.heading]).collect())
+            })
+            .collect(),
+    );
+    let sm = &r.summary;
+    let per_uav = |v: &[f64]| Ordered(s.uavs.iter().zip(v).map(|(u, &x)| (u.id.clone(), x)).collect());
+    let summary = SummaryDoc {
+        status: sm.status,
+        reason: sm.status.reason(),
+        end_time: sm.end_time,
+        destroyed: Ordered(
+            s.targets.iter().zip(&sm.destroyed).filter_map(|(t, d)| d.map(|d| (t.id.clone(), d))).collect(),
+        ),
+        hits: Ordered(s.targets.iter().zip(&sm.hits).map(|(t, &h)| (t.id.clone(), h)).collect()),
+        flown: per_uav(&sm.flown),
+        exposure: per_uav(&sm.exposure),
+        fate: Ordered(s.uavs.iter().zip(&sm.fate).map(|(u, &f)| (u.id.clone(), f)).collect()),
+        _s: std::marker::PhantomData,
+    };
+    let mut notes = scenario_notes(s);
+    notes.extend(SIM_NOTES.iter().map(|n| n.to_string()));
+    to_bytes(&SimDoc { scenario: s, notes, plan, events, tracks, summary })
+}

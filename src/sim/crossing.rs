@@ -1,0 +1,181 @@
+//! Exact sensor-crossing times on lines and arcs (SPEC §6: a pop-up threat without a `time` is
+//! detected at the first instant a flying UAV's distance to it equals its `sensor_range`).
+//!
+//! A trajectory piece is a line or a circular arc ([`PieceGeom`]); the first arc length at which
+//! it comes within a distance `R` of a point `c` has a closed form on both:
+//! - **line** `p(s) = p0 + s u`: `|p0 − c + s u|² = R²` is a quadratic in `s`; the entry is its
+//!   smaller root (computed in the cancellation-free form `q = −(b + sign(b)√disc)`, roots `q`
+//!   and `cc / q`);
+//! - **arc** of centre `O`, radius `ρ = 1/|κ|`, polar angle `φ(s) = φ0 + κ s` about `O`:
+//!   `|p(s) − c|² = ρ² + D² − 2ρD cos(φ(s) − θ)` with `D = |c − O|`, `θ` the direction of `c`
+//!   from `O`. The UAV is within `R` exactly when `cos(φ − θ) ≥ q = (ρ² + D² − R²) / (2ρD)`,
+//!   i.e. `|φ − θ| ≤ acos q`; the entry is where `φ` first reaches `θ ∓ acos q` in the turning
+//!   direction.
+//!
+//! Both are then polished by at most [`POLISH_STEPS`] Newton steps on `|p(s) − c|² − R²` with the
+//! exact pose evaluation (same formula as the trajectory pieces), accepted only when they reduce
+//! the residual and stay in the interval: this keeps very large arcs (tiny curvature, where `q`
+//! is close to 1) accurate to well below a micrometre.
+
+use crate::geom::{Pose, Vec2, mod2pi, wrap_angle};
+
+/// Newton steps that polish a closed-form crossing.
+pub const POLISH_STEPS: usize = 3;
+
+/// The geometry of one trajectory piece: a line (`curvature = 0`) or an arc.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PieceGeom {
+    /// Where the piece begins (m).
+    pub start: Vec2,
+    /// Heading where it begins (rad).
+    pub heading: f64,
+    /// Arc length (m).
+    pub length: f64,
+    /// Signed curvature (1/m), > 0 turning towards +psi.
+    pub curvature: f64,
+}
+
+#[inline]
+fn sinc(x: f64) -> f64 {
+    if x == 0.0 { 1.0 } else { x.sin() / x }
+}
+
+impl PieceGeom {
+    /// Exact pose at arc length `s` (m) from the piece's start: the chord form
+    /// `p0 + s sinc(κs/2) (cos, sin)(ψ0 + κs/2)`, exact for a line and accurate for a nearly
+    /// straight arc.
+    #[inline]
+    pub fn pose_at(&self, s: f64) -> Pose {
+        let half = 0.5 * self.curvature * s;
+        let chord = s * sinc(half);
+        Pose::new(
+            self.start + Vec2::from_heading(self.heading + half) * chord,
+            wrap_angle(self.heading + self.curvature * s),
+        )
+    }
+
+    /// The first arc length `s` in `[from, length]` (m) at which the piece is within distance
+    /// `range` (m) of `c`: `from` itself if it already is, `None` if it never gets that close.
+    pub fn first_within(&self, c: Vec2, range: f64, from: f64) -> Option<f64> {
+        if !(from <= self.length) {
+            return None;
+        }
+        let r2 = range * range;
+        if self.pose_at(from).position.dist2(c) <= r2 {
+            return Some(from);
+        }
+        let s = if self.curvature == 0.0 { self.line_entry(c, r2, from)? } else { self.arc_entry(c, range, from)? };
+        let s = self.polish(c, r2, s, from);
+        (s >= from && s <= self.length).then_some(s)
+    }
+
+    fn line_entry(&self, c: Vec2, r2: f64, from: f64) -> Option<f64> {
+        let u = Vec2::from_heading(self.heading);
+        let w = self.start - c;
+        let b = u.dot(w);
+        let cc = w.norm2() - r2;
+        let disc = b * b - cc;
+        if disc < 0.0 {
+            return None;
+        }
+        let q = -(b + b.signum() * disc.sqrt());
+        let (r1, r2) = if q == 0.0 { (0.0, 0.0) } else { (q, cc / q) };
+        let entry = r1.min(r2);
+        // Outside at `from` and on a line: the entry must lie ahead of `from`.
+        (entry >= from && entry <= self.length).then_some(entry)
+    }
+
+    fn arc_entry(&self, c: Vec2, range: f64, from: f64) -> Option<f64> {
+        let k = self.curvature;
+        let rho = 1.0 / k.abs();
+        let centre = self.start + Vec2::from_heading(self.heading).perp() / k;
+        let to_c = c - centre;
+        let d = to_c.norm();
+        if d == 0.0 {
+            return None; // constant distance rho, and outside at `from`
+        }
+        let q = (rho * rho + d * d - range * range) / (2.0 * rho * d);
+        if q > 1.0 {
+            return None;
+        }
+        let a = q.max(-1.0).acos();
+        let p_from = self.pose_at(from).position;
+        let delta0 = wrap_angle((p_from - centre).heading() - to_c.heading());
+        let dphi = if k > 0.0 { mod2pi(-a - delta0) } else { mod2pi(delta0 - a) };
+        let s = from + dphi / k.abs();
+        (s <= self.length * (1.0 + 1e-12) + 1e-12).then_some(s.min(self.length))
+    }
+
+    /// Newton on `f(s) = |p(s) − c|² − R²`, keeping a step only when it lowers `|f|` and stays in
+    /// `[from, length]`.
+    fn polish(&self, c: Vec2, r2: f64, mut s: f64, from: f64) -> f64 {
+        let f = |s: f64| self.pose_at(s).position.dist2(c) - r2;
+        let mut fs = f(s);
+        for _ in 0..POLISH_STEPS {
+            let p = self.pose_at(s);
+            let df = 2.0 * (p.position - c).dot(Vec2::from_heading(p.heading));
+            if df == 0.0 || fs == 0.0 {
+                break;
+            }
+            let t = s - fs / df;
+            if !(t >= from && t <= self.length) {
+                break;
+            }
+            let ft = f(t);
+            if ft.abs() >= fs.abs() {
+                break;
+            }
+            s = t;
+            fs = ft;
+        }
+        // Never report a time at which the UAV is still (by rounding) outside while an earlier
+        // root exists: the crossing is an entry, so `f` decreases through it.
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn brute(p: &PieceGeom, c: Vec2, r: f64, from: f64) -> Option<f64> {
+        let n = 200_000;
+        (0..=n).map(|i| from + (p.length - from) * i as f64 / n as f64).find(|&s| p.pose_at(s).position.dist(c) <= r)
+    }
+
+    #[test]
+    fn line_entry_is_the_geometric_crossing() {
+        let p = PieceGeom { start: Vec2::new(0.0, 0.0), heading: 0.0, length: 1000.0, curvature: 0.0 };
+        let s = p.first_within(Vec2::new(500.0, 300.0), 500.0, 0.0).unwrap();
+        assert!((s - 100.0).abs() < 1e-9, "{s}");
+        assert_eq!(p.first_within(Vec2::new(500.0, 600.0), 500.0, 0.0), None);
+        // Already within at `from`.
+        assert_eq!(p.first_within(Vec2::new(500.0, 300.0), 500.0, 400.0), Some(400.0));
+        // Passed already: the disc lies behind `from`.
+        assert_eq!(p.first_within(Vec2::new(100.0, 300.0), 310.0, 300.0), None);
+    }
+
+    #[test]
+    fn arc_entries_match_brute_force_and_the_range() {
+        for &(k, hx, cx, cy, r) in &[
+            (0.01, 0.3, 150.0, 120.0, 60.0),
+            (-0.004, -1.0, 200.0, -300.0, 90.0),
+            (1e-6, 0.0, 700.0, 40.0, 50.0),
+            (-1e-7, 0.2, 900.0, 150.0, 30.0),
+            (0.02, 2.0, 0.0, 60.0, 20.0),
+        ] {
+            let p = PieceGeom { start: Vec2::new(0.0, 0.0), heading: hx, length: 1000.0f64.min(6.0 / k.abs()), curvature: k };
+            let c = Vec2::new(cx, cy);
+            let got = p.first_within(c, r, 0.0);
+            let want = brute(&p, c, r, 0.0);
+            match (got, want) {
+                (Some(g), Some(w)) => {
+                    assert!(g <= w + 1e-9 && w - g < 1e-2 * p.length / 200.0 + 1e-6, "k {k}: {g} vs {w}");
+                    assert!((p.pose_at(g).position.dist(c) - r).abs() < 1e-6, "k {k}: distance off");
+                }
+                (None, None) => {}
+                other => panic!("k {k}: {other:?}"),
+            }
+        }
+    }
+}

@@ -1,0 +1,624 @@
+//! The mission simulation (paper II and VI, SPEC §6): plan at t = 0, fly, detect pop-up threats,
+//! replan, strike, reassign, until the mission ends.
+//!
+//! # Method: exact event times, no time stepping
+//!
+//! Between events every flying UAV follows a fixed line/arc trajectory at its constant speed `V`,
+//! so its pose at time `t` is evaluated exactly by arc length, `pose_at(V (t − t_route))`, never
+//! integrated. The next event is the earliest of
+//! - **arrival** of a flying UAV at its target: `t_route + length / V`;
+//! - a **timed pop-up** becoming known at its `time` (at the current time if that is past);
+//! - a **sensor detection** of an untimed pop-up: the first instant a flying UAV's distance to it
+//!   equals its `sensor_range`, solved in closed form on each piece ([`crossing`]);
+//! - the **time limit**.
+//!
+//! The simulation jumps to that instant: flown length grows by `V Δt` and exposure by the
+//! adaptive quadrature of `J` along the stretch flown ([`exposure`]), with the threats known
+//! during that stretch. `simulation.dt` is therefore not used for stepping (events are exact);
+//! tracks are sampled every `sample_dt` and at every event time.
+//!
+//! # Order of simultaneous events (deterministic)
+//!
+//! Events whose computed times are exactly equal are processed together, in this order:
+//! 1. arrivals, by UAV index: a `strike` each, a `target_destroyed` right after the strike that
+//!    brings the target to `hits_required` (then, with `reassign = "none"`, a `hold` for each
+//!    flying UAV of that target);
+//! 2. pop-up detections, by pop-up index (`by` = the lowest-index UAV crossing at that time; for
+//!    a timed pop-up, none): each is inserted into the triangulation and the field;
+//! 3. if every target is destroyed, the mission ends; otherwise one decision for all flying UAVs:
+//!    a `reassign` if a target was destroyed and `reassign = "all"`, else a `replan` if a threat
+//!    was detected.
+//!
+//! # Decisions
+//!
+//! - `replan` (after a detection): every flying UAV, from its current pose to its current target
+//!   ([`Targeting::Keep`]), over the graph of the new threat set, the current UAV positions and
+//!   the alive targets. By default through the incremental [`live::LiveGraph`] (same routes as
+//!   [`Planner::decide`], see its docs); [`SimOptions::incremental`] = false uses `decide`.
+//! - `reassign` (after a destruction, `reassign = "all"`): [`Planner::decide`] with
+//!   [`Targeting::Assign`] among the alive targets, from the current poses.
+//! - A UAV left without a route (pose outside the region, or no path) keeps its current
+//!   trajectory and target.
+//!
+//! # Choices SPEC §6 leaves open
+//!
+//! - With `reassign = "none"`, a UAV whose target is destroyed by others **holds**: it leaves the
+//!   mission at that instant (a `hold` event; its track and exposure end there). Loitering
+//!   indefinitely or flying home would need a destination the planner does not have.
+//! - A UAV that reaches a target already destroyed (possible only when it had no route at the
+//!   reassignment) still strikes and is expended; the strike has `"effective": false`.
+//! - A UAV with no route at t = 0 never takes off (`idle`): it neither senses nor counts as
+//!   flying; its track is its start pose.
+//! - Only flying UAVs sense. A pop-up already within range at a decision instant is detected at
+//!   that instant.
+//! - The mission ends with status `completed` (every target destroyed), `no_uav_flying`, or
+//!   `time_limit`.
+
+pub mod crossing;
+pub mod exposure;
+pub mod live;
+
+use crate::assignment::Solver;
+use crate::decide::{Agent, DecideError, Decision, Route, Targeting};
+use crate::geom::Pose;
+use crate::plan::Planner;
+use crate::scenario::{Reassign, Scenario, Threat};
+use crate::trajectory::Trajectory;
+use crate::triangulation::TriangulationError;
+use crossing::PieceGeom;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Options of a simulation run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimOptions {
+    /// Assignment solver at t = 0 and at reassignments.
+    pub solver: Solver,
+    /// Replan after pop-ups with the incremental [`live::LiveGraph`] (true, the default) or with
+    /// [`Planner::decide`] from the planner's state (false).
+    pub incremental: bool,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions { solver: Solver::default(), incremental: true }
+    }
+}
+
+/// Why a simulation could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The triangulation refused a threat position.
+    #[error(transparent)]
+    Triangulation(#[from] TriangulationError),
+    /// A decision failed.
+    #[error(transparent)]
+    Decide(#[from] DecideError),
+}
+
+/// A UAV's state as recorded in a decision event.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AgentState {
+    /// Index in `scenario.uavs`.
+    pub uav: usize,
+    /// Pose at the decision (m, rad).
+    pub pose: Pose,
+    /// Target before the decision (index in `scenario.targets`).
+    pub target: usize,
+}
+
+/// The state of one decision and its outcome: enough to recompute it from scratch.
+#[derive(Clone, Debug)]
+pub struct DecisionRecord {
+    /// Every threat known at that moment (scenario threats, then detected pop-ups in order).
+    pub threats: Vec<Threat>,
+    /// Alive targets (scenario indices).
+    pub targets: Vec<usize>,
+    /// The agents (flying UAVs) with their poses and previous targets.
+    pub uavs: Vec<AgentState>,
+    /// The routes produced.
+    pub routes: Vec<Route>,
+    /// Agents left without a route (they keep their trajectory).
+    pub unrouted: Vec<usize>,
+    /// Wall time of the decision (s).
+    pub compute_s: f64,
+}
+
+/// What happened.
+#[derive(Clone, Debug)]
+pub enum EventKind {
+    /// A pop-up threat became known.
+    PopupDetected {
+        /// Index in `scenario.popups`.
+        popup: usize,
+        /// The threat.
+        threat: Threat,
+        /// The UAV whose sensor detected it (`None`: known by its `time`).
+        by: Option<usize>,
+        /// That UAV's position at detection (m).
+        by_position: Option<crate::geom::Vec2>,
+    },
+    /// Flying UAVs replanned to their targets after a detection.
+    Replan(DecisionRecord),
+    /// A UAV reached its target.
+    Strike {
+        /// UAV index.
+        uav: usize,
+        /// Target index.
+        target: usize,
+        /// False when the target was already destroyed.
+        effective: bool,
+    },
+    /// A target received its `hits_required`-th strike.
+    TargetDestroyed {
+        /// Target index.
+        target: usize,
+    },
+    /// Flying UAVs reassigned among the alive targets after a destruction.
+    Reassign {
+        /// The decision.
+        record: DecisionRecord,
+        /// Eq. 3 objective of the assignment.
+        objective: f64,
+    },
+    /// A UAV whose target was destroyed left the mission (`reassign = "none"`).
+    Hold {
+        /// UAV index.
+        uav: usize,
+        /// Its destroyed target.
+        target: usize,
+    },
+    /// The mission ended.
+    End {
+        /// Status.
+        status: EndStatus,
+    },
+}
+
+/// One recorded event.
+#[derive(Clone, Debug)]
+pub struct Event {
+    /// Time (s).
+    pub t: f64,
+    /// What happened.
+    pub kind: EventKind,
+}
+
+/// How the mission ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndStatus {
+    /// Every target destroyed.
+    Completed,
+    /// No UAV flying any more, targets left.
+    NoUavFlying,
+    /// The time limit was reached.
+    TimeLimit,
+}
+
+impl EndStatus {
+    /// A sentence for the summary.
+    pub fn reason(self) -> &'static str {
+        match self {
+            EndStatus::Completed => "every target destroyed",
+            EndStatus::NoUavFlying => "no UAV left flying (expended, holding or without a route) while targets remain",
+            EndStatus::TimeLimit => "simulation.time_limit reached",
+        }
+    }
+}
+
+/// What became of a UAV.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UavFate {
+    /// Still flying at the end.
+    Flying,
+    /// Struck a target and was expended.
+    Expended,
+    /// Left the mission after its target was destroyed (`reassign = "none"`).
+    Holding,
+    /// Never had a route.
+    Idle,
+}
+
+/// One track sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackSample {
+    /// Time (s).
+    pub t: f64,
+    /// Pose (m, rad).
+    pub pose: Pose,
+}
+
+/// The summary of a run.
+#[derive(Clone, Debug)]
+pub struct Summary {
+    /// Per target: time of destruction (s), `None` if it survived.
+    pub destroyed: Vec<Option<f64>>,
+    /// Per target: strikes received.
+    pub hits: Vec<u32>,
+    /// Per UAV: arc length flown (m).
+    pub flown: Vec<f64>,
+    /// Per UAV: exposure `∫ J dt` (strength · s / m⁴).
+    pub exposure: Vec<f64>,
+    /// Per UAV: its fate.
+    pub fate: Vec<UavFate>,
+    /// How the mission ended.
+    pub status: EndStatus,
+    /// End time (s).
+    pub end_time: f64,
+}
+
+/// The t = 0 plan: the planner state before any pop-up, and the decision.
+#[derive(Clone, Debug)]
+pub struct InitialPlan {
+    /// Triangulation and field of the known threats.
+    pub planner: Planner,
+    /// The t = 0 decision (graph, costs, assignment, routes).
+    pub decision: Decision,
+}
+
+/// A finished simulation.
+#[derive(Clone, Debug)]
+pub struct SimResult {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// The t = 0 plan (Fig. 10; the "initial" trajectories of Fig. 11).
+    pub initial: InitialPlan,
+    /// Every event, in order (the `replan` routes are Fig. 11's updated trajectories; the
+    /// `popup_detected` events give the pop-up and detection positions).
+    pub events: Vec<Event>,
+    /// Per UAV: its track, every `sample_dt` and at every event time while it flies.
+    pub tracks: Vec<Vec<TrackSample>>,
+    /// Summary.
+    pub summary: Summary,
+}
+
+/// Current flight of a UAV: its trajectory from `t0`.
+#[derive(Clone, Debug)]
+struct Flight {
+    target: usize,
+    trajectory: Trajectory,
+    t0: f64,
+    /// Piece geometry and start arc lengths (m), cached.
+    pieces: Vec<(f64, PieceGeom)>,
+}
+
+impl Flight {
+    fn new(target: usize, trajectory: Trajectory, t0: f64) -> Self {
+        let mut offset = 0.0;
+        let pieces = trajectory
+            .pieces()
+            .iter()
+            .map(|p| {
+                let g = PieceGeom { start: p.start, heading: p.heading, length: p.length, curvature: p.curvature };
+                let o = offset;
+                offset += p.length;
+                (o, g)
+            })
+            .collect();
+        Flight { target, trajectory, t0, pieces }
+    }
+}
+
+#[derive(Clone, Debug)]
+struct UavState {
+    flight: Option<Flight>,
+    fate: UavFate,
+    speed: f64,
+    flown: f64,
+    exposure: f64,
+}
+
+impl UavState {
+    fn s_at(&self, t: f64) -> f64 {
+        let f = self.flight.as_ref().expect("flying");
+        (self.speed * (t - f.t0)).clamp(0.0, f.trajectory.length())
+    }
+    fn pose_at(&self, t: f64) -> Pose {
+        let f = self.flight.as_ref().expect("flying");
+        f.trajectory.pose_at(self.speed * (t - f.t0))
+    }
+    fn arrival(&self) -> f64 {
+        let f = self.flight.as_ref().expect("flying");
+        f.t0 + f.trajectory.length() / self.speed
+    }
+}
+
+/// Run the mission of `scenario` (see the module docs).
+pub fn simulate(scenario: &Scenario, opts: &SimOptions) -> Result<SimResult, SimError> {
+    Sim::new(scenario, opts)?.run()
+}
+
+struct Sim<'a> {
+    s: &'a Scenario,
+    opts: SimOptions,
+    planner: Planner,
+    live: Option<live::LiveGraph>,
+    initial: InitialPlan,
+    uavs: Vec<UavState>,
+    hits: Vec<u32>,
+    destroyed: Vec<Option<f64>>,
+    popup_known: Vec<bool>,
+    events: Vec<Event>,
+    tracks: Vec<Vec<TrackSample>>,
+    t: f64,
+}
+
+enum Cand {
+    Arrive(usize),
+    Popup { popup: usize, by: Option<usize> },
+}
+
+impl<'a> Sim<'a> {
+    fn new(s: &'a Scenario, opts: &SimOptions) -> Result<Self, SimError> {
+        let mut planner = Planner::for_scenario(s)?;
+        let snapshot = planner.clone();
+        let agents: Vec<Agent> =
+            s.uavs.iter().enumerate().map(|(i, u)| Agent { uav: i, pose: Pose::new(u.position, u.heading) }).collect();
+        let targets: Vec<usize> = (0..s.targets.len()).collect();
+        let decision = planner.decide(s, &agents, &targets, Targeting::Assign(opts.solver))?;
+        let live = opts
+            .incremental
+            .then(|| live::LiveGraph::from_graph(&planner.triangulation, planner.params, &decision.paths.graph));
+        let mut uavs: Vec<UavState> = s
+            .uavs
+            .iter()
+            .map(|u| UavState { flight: None, fate: UavFate::Idle, speed: u.speed, flown: 0.0, exposure: 0.0 })
+            .collect();
+        for r in &decision.routes {
+            uavs[r.uav].flight = Some(Flight::new(r.target, r.trajectory.clone(), 0.0));
+            uavs[r.uav].fate = UavFate::Flying;
+        }
+        let tracks = s.uavs.iter().map(|u| vec![TrackSample { t: 0.0, pose: Pose::new(u.position, u.heading) }]).collect();
+        Ok(Sim {
+            s,
+            opts: *opts,
+            planner,
+            live,
+            initial: InitialPlan { planner: snapshot, decision },
+            uavs,
+            hits: vec![0; s.targets.len()],
+            destroyed: vec![None; s.targets.len()],
+            popup_known: vec![false; s.popups.len()],
+            events: Vec::new(),
+            tracks,
+            t: 0.0,
+        })
+    }
+
+    fn flying(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.uavs.len()).filter(|&i| self.uavs[i].fate == UavFate::Flying)
+    }
+
+    fn alive_targets(&self) -> Vec<usize> {
+        (0..self.s.targets.len()).filter(|&j| self.destroyed[j].is_none()).collect()
+    }
+
+    /// The earliest sensor crossing of pop-up `c` (within `range`) by flying UAV `i` from now.
+    fn sensor_time(&self, i: usize, c: crate::geom::Vec2, range: f64) -> Option<f64> {
+        let u = &self.uavs[i];
+        let f = u.flight.as_ref()?;
+        let s_now = u.s_at(self.t);
+        for (o, g) in &f.pieces {
+            if o + g.length < s_now {
+                continue;
+            }
+            if let Some(s) = g.first_within(c, range, (s_now - o).max(0.0)) {
+                return Some(self.t.max(f.t0 + (o + s) / u.speed));
+            }
+        }
+        None
+    }
+
+    fn next_events(&self) -> (f64, Vec<Cand>) {
+        let mut best = f64::INFINITY;
+        let mut cands: Vec<(f64, Cand)> = Vec::new();
+        for i in self.flying() {
+            cands.push((self.uavs[i].arrival().max(self.t), Cand::Arrive(i)));
+        }
+        for (k, p) in self.s.popups.iter().enumerate() {
+            if self.popup_known[k] {
+                continue;
+            }
+            if let Some(time) = p.time {
+                cands.push((time.max(self.t), Cand::Popup { popup: k, by: None }));
+                continue;
+            }
+            let mut first: Option<(f64, usize)> = None;
+            for i in self.flying() {
+                let range = self.s.uavs[i].sensor_range;
+                if range <= 0.0 {
+                    continue;
+                }
+                if let Some(t) = self.sensor_time(i, p.position, range) {
+                    if first.is_none_or(|(ft, _)| t < ft) {
+                        first = Some((t, i));
+                    }
+                }
+            }
+            if let Some((t, i)) = first {
+                cands.push((t, Cand::Popup { popup: k, by: Some(i) }));
+            }
+        }
+        for (t, _) in &cands {
+            best = best.min(*t);
+        }
+        let now: Vec<Cand> = cands.into_iter().filter(|(t, _)| *t == best).map(|(_, c)| c).collect();
+        (best, now)
+    }
+
+    /// Fly every flying UAV from `self.t` to `t1`: flown length, exposure, track samples.
+    fn advance(&mut self, t1: f64) {
+        let t0 = self.t;
+        if t1 > t0 {
+            let field = &self.planner.field;
+            let dt = self.s.simulation.sample_dt;
+            self.uavs.par_iter_mut().zip(self.tracks.par_iter_mut()).for_each(|(u, track)| {
+                if u.fate != UavFate::Flying {
+                    return;
+                }
+                let (sa, sb) = (u.s_at(t0), u.s_at(t1));
+                let f = u.flight.as_ref().expect("flying");
+                let mut integral = 0.0;
+                for (o, g) in &f.pieces {
+                    let (lo, hi) = ((sa - o).max(0.0), (sb - o).min(g.length));
+                    if hi > lo {
+                        integral += exposure::piece_exposure(field, g, lo, hi);
+                    }
+                }
+                u.exposure += integral / u.speed;
+                u.flown += sb - sa;
+                let mut k = (t0 / dt).floor() as u64 + 1;
+                loop {
+                    let t = k as f64 * dt;
+                    if t >= t1 {
+                        break;
+                    }
+                    if t > t0 {
+                        track.push(TrackSample { t, pose: u.pose_at(t) });
+                    }
+                    k += 1;
+                }
+            });
+        }
+        self.t = t1;
+        for i in 0..self.uavs.len() {
+            if self.uavs[i].fate == UavFate::Flying && self.tracks[i].last().is_none_or(|s| s.t < t1) {
+                let pose = self.uavs[i].pose_at(t1);
+                self.tracks[i].push(TrackSample { t: t1, pose });
+            }
+        }
+    }
+
+    fn run(mut self) -> Result<SimResult, SimError> {
+        let limit = self.s.simulation.time_limit;
+        let status = loop {
+            if self.alive_targets().is_empty() {
+                break EndStatus::Completed;
+            }
+            if self.flying().next().is_none() {
+                break EndStatus::NoUavFlying;
+            }
+            let (t_next, cands) = self.next_events();
+            if !(t_next <= limit) {
+                self.advance(limit);
+                break EndStatus::TimeLimit;
+            }
+            self.advance(t_next);
+            self.process(cands)?;
+        };
+        let t = self.t;
+        self.events.push(Event { t, kind: EventKind::End { status } });
+        let summary = Summary {
+            destroyed: self.destroyed.clone(),
+            hits: self.hits.clone(),
+            flown: self.uavs.iter().map(|u| u.flown).collect(),
+            exposure: self.uavs.iter().map(|u| u.exposure).collect(),
+            fate: self.uavs.iter().map(|u| u.fate).collect(),
+            status,
+            end_time: t,
+        };
+        Ok(SimResult { scenario: self.s.clone(), initial: self.initial, events: self.events, tracks: self.tracks, summary })
+    }
+
+    fn process(&mut self, cands: Vec<Cand>) -> Result<(), SimError> {
+        let t = self.t;
+        let mut destroyed_now = false;
+        let mut detected_now = false;
+        let mut arrivals: Vec<usize> =
+            cands.iter().filter_map(|c| if let Cand::Arrive(i) = c { Some(*i) } else { None }).collect();
+        arrivals.sort_unstable();
+        for i in arrivals {
+            let target = self.uavs[i].flight.as_ref().expect("flying").target;
+            let effective = self.destroyed[target].is_none();
+            self.uavs[i].fate = UavFate::Expended;
+            self.events.push(Event { t, kind: EventKind::Strike { uav: i, target, effective } });
+            if !effective {
+                continue;
+            }
+            self.hits[target] += 1;
+            if self.hits[target] >= self.s.simulation.hits_required {
+                self.destroyed[target] = Some(t);
+                destroyed_now = true;
+                self.events.push(Event { t, kind: EventKind::TargetDestroyed { target } });
+                if self.s.simulation.reassign == Reassign::None {
+                    let holders: Vec<usize> = self
+                        .flying()
+                        .filter(|&k| self.uavs[k].flight.as_ref().is_some_and(|f| f.target == target))
+                        .collect();
+                    for k in holders {
+                        self.uavs[k].fate = UavFate::Holding;
+                        self.events.push(Event { t, kind: EventKind::Hold { uav: k, target } });
+                    }
+                }
+            }
+        }
+        let mut popups: Vec<(usize, Option<usize>)> = cands
+            .iter()
+            .filter_map(|c| if let Cand::Popup { popup, by } = c { Some((*popup, *by)) } else { None })
+            .collect();
+        popups.sort_unstable();
+        for (k, by) in popups {
+            let threat = self.s.popups[k].threat();
+            self.popup_known[k] = true;
+            detected_now = true;
+            let by_position = by.map(|i| self.uavs[i].pose_at(t).position);
+            self.planner.insert_threat(threat)?;
+            if let Some(live) = &mut self.live {
+                live.update(&self.planner.triangulation, &self.planner.field, threat);
+            }
+            self.events.push(Event { t, kind: EventKind::PopupDetected { popup: k, threat, by, by_position } });
+        }
+        if self.alive_targets().is_empty() || self.flying().next().is_none() {
+            return Ok(());
+        }
+        if destroyed_now && self.s.simulation.reassign == Reassign::All {
+            self.decide(true)?;
+        } else if detected_now {
+            self.decide(false)?;
+        }
+        Ok(())
+    }
+
+    /// One decision for every flying UAV: reassignment (`assign`) or replan to kept targets.
+    fn decide(&mut self, assign: bool) -> Result<(), SimError> {
+        let t = self.t;
+        let clock = Instant::now();
+        let flying: Vec<usize> = self.flying().collect();
+        let agents: Vec<Agent> = flying.iter().map(|&i| Agent { uav: i, pose: self.uavs[i].pose_at(t) }).collect();
+        let keep: Vec<usize> = flying.iter().map(|&i| self.uavs[i].flight.as_ref().expect("flying").target).collect();
+        let targets = self.alive_targets();
+        let (routes, unrouted, objective) = match (&self.live, assign) {
+            (Some(live), false) => {
+                let d = live.replan(&self.planner.triangulation, self.s, &agents, &targets, &keep);
+                (d.routes, d.unrouted, None)
+            }
+            _ => {
+                let targeting = if assign { Targeting::Assign(self.opts.solver) } else { Targeting::Keep(&keep) };
+                let d = self.planner.decide(self.s, &agents, &targets, targeting)?;
+                let objective = d.assignment.as_ref().map(|(_, a)| a.objective);
+                (d.routes, d.unrouted, objective)
+            }
+        };
+        let compute_s = clock.elapsed().as_secs_f64();
+        for r in &routes {
+            self.uavs[r.uav].flight = Some(Flight::new(r.target, r.trajectory.clone(), t));
+        }
+        let record = DecisionRecord {
+            threats: self.planner.field.threats().to_vec(),
+            targets,
+            uavs: agents.iter().zip(&keep).map(|(a, &target)| AgentState { uav: a.uav, pose: a.pose, target }).collect(),
+            routes,
+            unrouted,
+            compute_s,
+        };
+        let kind = if assign {
+            EventKind::Reassign { record, objective: objective.unwrap_or(f64::NAN) }
+        } else {
+            EventKind::Replan(record)
+        };
+        self.events.push(Event { t, kind });
+        Ok(())
+    }
+}
