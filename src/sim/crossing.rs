@@ -157,25 +157,26 @@ mod tests {
 
     #[test]
     fn arc_entries_match_brute_force_and_the_range() {
-        for &(k, hx, cx, cy, r) in &[
-            (0.01, 0.3, 150.0, 120.0, 60.0),
-            (-0.004, -1.0, 200.0, -300.0, 90.0),
-            (1e-6, 0.0, 700.0, 40.0, 50.0),
-            (-1e-7, 0.2, 900.0, 150.0, 30.0),
-            (0.02, 2.0, 0.0, 60.0, 20.0),
-        ] {
-            let p = PieceGeom { start: Vec2::new(0.0, 0.0), heading: hx, length: 1000.0f64.min(6.0 / k.abs()), curvature: k };
-            let c = Vec2::new(cx, cy);
-            let got = p.first_within(c, r, 0.0);
-            let want = brute(&p, c, r, 0.0);
-            match (got, want) {
-                (Some(g), Some(w)) => {
-                    assert!(g <= w + 1e-9 && w - g < 1e-2 * p.length / 200.0 + 1e-6, "k {k}: {g} vs {w}");
-                    assert!((p.pose_at(g).position.dist(c) - r).abs() < 1e-6, "k {k}: distance off");
+        let mut found = 0;
+        for &k in &[0.0, 0.01, -0.004, 1e-6, -1e-7, 0.02, -0.009] {
+            for &(psi, frac, off, r) in &[(0.3, 0.6, 0.5, 60.0), (-1.0, 0.3, -0.9, 90.0), (2.0, 0.8, 0.0, 20.0), (0.0, 0.5, 1.5, 40.0)] {
+                let length = 1000.0f64.min(5.0 / f64::abs(k));
+                let p = PieceGeom { start: Vec2::new(10.0, -20.0), heading: psi, length, curvature: k };
+                let at = p.pose_at(frac * length);
+                let c = at.position + Vec2::from_heading(at.heading).perp() * (off * r);
+                let got = p.first_within(c, r, 0.0);
+                let want = brute(&p, c, r, 0.0);
+                match (got, want) {
+                    (Some(g), Some(w)) => {
+                        assert!(g <= w + 1e-9 && w - g <= length / 200_000.0 + 1e-9, "k {k}: {g} vs {w}");
+                        assert!((p.pose_at(g).position.dist(c) - r).abs() < 1e-6, "k {k}: distance off");
+                        found += 1;
+                    }
+                    (None, None) => {}
+                    other => panic!("k {k}, psi {psi}: {other:?}"),
                 }
-                (None, None) => {}
-                other => panic!("k {k}: {other:?}"),
             }
         }
+        assert!(found >= 20, "only {found} crossings exercised");
     }
 }

@@ -134,7 +134,7 @@ mod tests {
         let line = PieceGeom { start: Vec2::new(0.0, 0.0), heading: 0.0, length: 1000.0, curvature: 0.0 };
         // ∫_{-500}^{500} 2 / (x² + 100²)² dx, closed form of ∫ dx/(x²+a²)².
         let a: f64 = 100.0;
-        let prim = |x: f64| (x / (2.0 * a * a * (x * x + a * a)) + (x / a).atan() / (2.0 * a.powi(3)));
+        let prim = |x: f64| x / (2.0 * a * a * (x * x + a * a)) + (x / a).atan() / (2.0 * a.powi(3));
         let want = 2.0 * (prim(500.0) - prim(-500.0));
         let got = piece_exposure(&field, &line, 0.0, 1000.0);
         assert!(((got - want) / want).abs() < 1e-6, "{got} vs {want}");
