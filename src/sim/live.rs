@@ -32,6 +32,14 @@
 //! **Cost** per event, `n` threats, `E ≈ 3n` edges, `T ≈ 2n` triangles, `N` UAVs: `O(E + T)`
 //! plain array work for the update and the two scans (no field evaluation but the cavity's),
 //! plus `N` A* searches, each over the corridor the heuristic leaves open.
+//!
+//! **Measured** (release, 2 cores, generated 8 km × 6 km layouts, 10 targets; `benches/sim.rs`):
+//! at 10k threats the update is ~1 ms and insertion ~4 ms, but the searches dominate: when the
+//! threat term of Eq. 2 outweighs the length term, `beta · |p − goal| / L_max` prunes little and
+//! one A* costs about one full Dijkstra (~6 ms at 10k threats, ~110 ms at 100k), so an event
+//! with 100 UAVs takes ~0.6 s at 10k threats and ~11 s at 100k (update 17 ms, insertion 58 ms). Planned improvement: one Dijkstra per distinct kept target (from the target, stopping
+//! when its UAVs' starts are settled; midpoint-only trees do not depend on the starts) when there
+//! are fewer targets than UAVs, as `Planner::paths` does.
 
 use crate::decide::{Agent, Route};
 use crate::field::ThreatField;
