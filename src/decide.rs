@@ -10,7 +10,6 @@ use crate::assignment::{self, AssignError, Assignment, PairCost, PatternBest, Pr
 use crate::geom::{Pose, Vec2};
 use crate::plan::{PathSet, Planner, Timings};
 use crate::scenario::Scenario;
-use crate::graph::{Graph, NodeKind};
 use crate::trajectory::{self, Quality, Trajectory, Waypoint};
 use crate::triangulation::{NONE, Triangulation, TriangulationError};
 use rayon::prelude::*;
@@ -68,23 +67,28 @@ pub struct KeepOut {
 /// covered.
 const ARC_CHORD_SAGITTA: f64 = 0.5;
 
-/// The corridor of a path (node sequence start … target) and the trajectory's keep-out lengths,
-/// computed exactly on the triangles the trajectory meets.
-pub fn keep_out(tri: &Triangulation, graph: &Graph, nodes: &[u32], traj: &Trajectory) -> KeepOut {
-    let tris_of = |n: u32| -> Vec<usize> {
-        match graph.kind(n) {
-            NodeKind::Midpoint => {
-                let [a, b] = tri.edge_triangles(graph.midpoint_edge(n));
-                [a, b].into_iter().filter(|&t| t != NONE).map(|t| t as usize).collect()
-            }
-            NodeKind::Start => graph.start_triangles[(n - graph.start_node(0)) as usize].clone(),
-            NodeKind::Target => graph.target_triangles[(n - graph.target_node(0)) as usize].clone(),
-        }
+/// The corridor of a path and the trajectory's keep-out lengths, computed exactly on the
+/// triangles the trajectory meets. The path is given as the triangulation edges of its waypoints,
+/// with the triangles holding its start and its target; `no_fly` has one flag per triangle.
+pub fn keep_out(
+    tri: &Triangulation,
+    no_fly: &[bool],
+    start_tris: &[usize],
+    mids: &[usize],
+    goal_tris: &[usize],
+    traj: &Trajectory,
+) -> KeepOut {
+    // Consecutive path nodes share a triangle: the corridor is those shared triangles.
+    let edge_tris = |e: usize| -> Vec<usize> {
+        tri.edge_triangles(e).into_iter().filter(|&t| t != NONE).map(|t| t as usize).collect()
     };
+    let mut sets: Vec<Vec<usize>> = Vec::with_capacity(mids.len() + 2);
+    sets.push(start_tris.to_vec());
+    sets.extend(mids.iter().map(|&e| edge_tris(e)));
+    sets.push(goal_tris.to_vec());
     let mut corridor: Vec<usize> = Vec::new();
-    for w in nodes.windows(2) {
-        let (ta, tb) = (tris_of(w[0]), tris_of(w[1]));
-        corridor.extend(ta.iter().filter(|t| tb.contains(t)));
+    for w in sets.windows(2) {
+        corridor.extend(w[0].iter().filter(|t| w[1].contains(t)));
     }
     corridor.sort_unstable();
     corridor.dedup();
@@ -123,7 +127,7 @@ pub fn keep_out(tri: &Triangulation, graph: &Graph, nodes: &[u32], traj: &Trajec
         traj.length_inside_triangle(a, b, c)
     };
     // `+ 0.0`: an empty f64 sum is -0.0.
-    let no_fly_length = met.iter().filter(|&&t| graph.no_fly[t]).map(|&t| inside(t)).sum::<f64>() + 0.0;
+    let no_fly_length = met.iter().filter(|&&t| no_fly[t]).map(|&t| inside(t)).sum::<f64>() + 0.0;
     let in_corridor: f64 = corridor.iter().map(|&t| inside(t)).sum();
     KeepOut { no_fly_length, outside_corridor_length: (traj.length() - in_corridor).max(0.0), corridor }
 }
@@ -199,6 +203,37 @@ pub fn plan_mission(s: &Scenario, solver: Solver) -> Result<MissionPlan, DecideE
     Ok(MissionPlan { scenario: s.clone(), planner, decision, patterns, timings })
 }
 
+/// Build one UAV's route along a path given as the triangulation edges of its waypoints (SPEC §5):
+/// waypoint headings, trajectory, quality and keep-out figures. Shared by [`Planner::decide`] and
+/// the simulation's incremental replans, so both make routes the same way.
+#[allow(clippy::too_many_arguments)]
+pub fn build_route(
+    tri: &Triangulation,
+    no_fly: &[bool],
+    scenario: &Scenario,
+    agent: &Agent,
+    target: usize,
+    mids: &[usize],
+    start_tris: &[usize],
+    goal_tris: &[usize],
+) -> Route {
+    let goal = scenario.targets[target].position;
+    let marks: Vec<(Vec2, [Vec2; 2])> = mids
+        .iter()
+        .map(|&e| {
+            let [u, v] = tri.edge(e);
+            let (a, b) = (tri.vertex(u), tri.vertex(v));
+            (a.midpoint(b), [a, b])
+        })
+        .collect();
+    let waypoints = trajectory::waypoint_headings(&marks, goal);
+    let r_min = scenario.uavs[agent.uav].min_turn_radius;
+    let traj = Trajectory::generate(agent.pose, &waypoints, goal, r_min);
+    let quality = trajectory::quality(agent.pose, &waypoints, goal, r_min, &traj);
+    let keep_out = keep_out(tri, no_fly, start_tris, mids, goal_tris, &traj);
+    Route { uav: agent.uav, target, waypoints, trajectory: traj, quality, keep_out }
+}
+
 impl Planner {
     /// Make one decision for `agents` among `targets` (indices in `scenario.targets`).
     pub fn decide(
@@ -256,25 +291,17 @@ impl Planner {
             .map(|(i, (agent, col))| {
                 let col = (*col)?;
                 let path = paths.path(i, col)?;
-                let target = goals[col];
-                let marks: Vec<(Vec2, [Vec2; 2])> = path
-                    .waypoints
-                    .iter()
-                    .map(|&w| {
-                        let [u, v] = tri.edge(graph.midpoint_edge(w));
-                        (graph.positions[w as usize], [tri.vertex(u), tri.vertex(v)])
-                    })
-                    .collect();
-                let waypoints = trajectory::waypoint_headings(&marks, target);
-                let r_min = scenario.uavs[agent.uav].min_turn_radius;
-                let traj = Trajectory::generate(agent.pose, &waypoints, target, r_min);
-                let quality = trajectory::quality(agent.pose, &waypoints, target, r_min, &traj);
-                let mut nodes = Vec::with_capacity(path.waypoints.len() + 2);
-                nodes.push(graph.start_node(i));
-                nodes.extend_from_slice(&path.waypoints);
-                nodes.push(graph.target_node(col));
-                let keep_out = keep_out(tri, graph, &nodes, &traj);
-                Some(Route { uav: agent.uav, target: targets[col], waypoints, trajectory: traj, quality, keep_out })
+                let mids: Vec<usize> = path.waypoints.iter().map(|&w| graph.midpoint_edge(w)).collect();
+                Some(build_route(
+                    tri,
+                    &graph.no_fly,
+                    scenario,
+                    agent,
+                    targets[col],
+                    &mids,
+                    &graph.start_triangles[i],
+                    &graph.target_triangles[col],
+                ))
             })
             .collect();
         self.timings.trajectories = t_traj.elapsed().as_secs_f64();
