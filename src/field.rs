@@ -1,1 +1,0 @@
-//! Threat field, Eq. 1 (SPEC §2). (Being written.)

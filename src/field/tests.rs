@@ -1,0 +1,271 @@
+use super::*;
+use proptest::prelude::*;
+use proptest::test_runner::{Config, RngSeed};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn th(x: f64, y: f64, s: f64) -> Threat {
+    Threat { position: Vec2::new(x, y), strength: s }
+}
+
+/// Asserts the guarantee: `|fast - exact| <= tol * exact` (exact infinities must match).
+fn assert_close(fast: f64, exact: f64, tol: f64, what: &str) {
+    assert!(!fast.is_nan(), "{what}: NaN (exact {exact})");
+    if exact.is_infinite() {
+        assert_eq!(fast, exact, "{what}");
+        return;
+    }
+    let rel = (fast - exact).abs() / exact.max(f64::MIN_POSITIVE);
+    assert!(rel <= tol, "{what}: fast {fast:e} exact {exact:e} rel {rel:e}");
+}
+
+fn uniform(n: usize, side: f64, rng: &mut ChaCha8Rng) -> Vec<Threat> {
+    (0..n).map(|_| th(rng.random_range(0.0..side), rng.random_range(0.0..side), 1.0)).collect()
+}
+
+#[test]
+fn empty_field_is_zero() {
+    let f = ThreatField::new(&[]);
+    assert!(f.is_empty());
+    assert_eq!(f.len(), 0);
+    assert_eq!(f.cost(Vec2::new(1.0, 2.0)), 0.0);
+    assert_eq!(threat_cost_direct(&[], Vec2::ZERO), 0.0);
+}
+
+#[test]
+fn single_threat_is_s_over_d4() {
+    let t = [th(3.0, 4.0, 2.0)];
+    let f = ThreatField::new(&t);
+    let p = Vec2::ZERO;
+    assert_eq!(threat_cost_direct(&t, p), 2.0 / 625.0);
+    assert_eq!(f.cost(p), 2.0 / 625.0);
+}
+
+#[test]
+fn zero_strengths_give_zero_even_on_them() {
+    let t: Vec<Threat> = (0..200).map(|i| th(i as f64, 0.0, 0.0)).collect();
+    let f = ThreatField::new(&t);
+    assert_eq!(f.len(), 200);
+    for p in [Vec2::new(5.0, 0.0), Vec2::new(5.5, 1.0), Vec2::new(-1e6, 3.0)] {
+        assert_eq!(f.cost(p), 0.0);
+        assert_eq!(threat_cost_direct(&t, p), 0.0);
+    }
+}
+
+#[test]
+fn on_a_threat_is_infinite_not_nan() {
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let mut t = uniform(500, 1000.0, &mut rng);
+    t.push(th(10.0, 10.0, 0.0)); // on a zero-strength threat: that one adds 0
+    let f = ThreatField::new(&t);
+    for k in [0, 17, 499] {
+        assert_eq!(f.cost(t[k].position), f64::INFINITY);
+        assert_eq!(threat_cost_direct(&t, t[k].position), f64::INFINITY);
+    }
+    let p = Vec2::new(10.0, 10.0);
+    assert_close(f.cost(p), threat_cost_direct(&t, p), FIELD_REL_TOL, "zero-strength site");
+    let small = ThreatField::new(&t[..10]);
+    assert_eq!(small.cost(t[3].position), f64::INFINITY);
+}
+
+#[test]
+fn near_a_threat_is_accurate() {
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let t = uniform(2000, 10_000.0, &mut rng);
+    let f = ThreatField::new(&t);
+    for k in [0, 5, 1999] {
+        for off in [1e-9, 1e-6, 1e-3, 1.0] {
+            let p = t[k].position + Vec2::new(off, -0.5 * off);
+            assert_close(f.cost(p), threat_cost_direct(&t, p), FIELD_REL_TOL, "near");
+        }
+    }
+}
+
+#[test]
+fn duplicates_each_count() {
+    let mut t = vec![th(50.0, 50.0, 1.0); 300];
+    let p = Vec2::new(60.0, 50.0);
+    let f = ThreatField::new(&t);
+    assert_close(f.cost(p), 300.0 / 1e4, 1e-12, "all duplicates");
+    assert_eq!(f.cost(Vec2::new(50.0, 50.0)), f64::INFINITY);
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    t.extend(uniform(300, 100.0, &mut rng));
+    let dup = t[400];
+    t.extend(std::iter::repeat_n(dup, 50));
+    let f = ThreatField::new(&t);
+    for q in [p, Vec2::new(0.0, 0.0), dup.position + Vec2::new(1e-3, 0.0), Vec2::new(1e5, -1e5)] {
+        assert_close(f.cost(q), threat_cost_direct(&t, q), FIELD_REL_TOL, "mixed duplicates");
+    }
+}
+
+#[test]
+fn far_outside_the_threats() {
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let t = uniform(3000, 1000.0, &mut rng);
+    let f = ThreatField::new(&t);
+    for p in [Vec2::new(-5000.0, 500.0), Vec2::new(1e7, 1e7), Vec2::new(1500.0, 1500.0)] {
+        let (v, st) = f.cost_stats(p);
+        assert_close(v, threat_cost_direct(&t, p), FIELD_REL_TOL, "far");
+        assert!(st.nodes_visited < 200, "{st:?}");
+    }
+}
+
+#[test]
+fn provable_pass_alone_meets_the_bound() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let t = uniform(5000, 10_000.0, &mut rng);
+    let tree = Tree::build(&t).expect("threats");
+    let eps = FIELD_REL_TOL * ROUNDING_RESERVE;
+    for _ in 0..200 {
+        let p = Vec2::new(rng.random_range(-1000.0..11_000.0), rng.random_range(-1000.0..11_000.0));
+        let o = tree.eval(p, eps, 0.0, Budget::Provable, &mut QueryStats::default());
+        assert!(o.err <= eps * o.low);
+        let exact = threat_cost_direct(&t, p);
+        assert!(o.low <= exact * (1.0 + 1e-12));
+        assert_close(o.est, exact, FIELD_REL_TOL, "provable");
+    }
+}
+
+#[test]
+fn batch_is_deterministic_across_thread_counts() {
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    let t = uniform(3000, 5000.0, &mut rng);
+    let f = ThreatField::new(&t);
+    let pts: Vec<Vec2> =
+        (0..4000).map(|_| Vec2::new(rng.random_range(0.0..5000.0), rng.random_range(0.0..5000.0))).collect();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        let mut out = vec![0.0; pts.len()];
+        pool.install(|| f.costs(&pts, &mut out));
+        out
+    };
+    let (one, two) = (run(1), run(2));
+    for (i, p) in pts.iter().enumerate() {
+        assert_eq!(one[i].to_bits(), two[i].to_bits());
+        assert_eq!(one[i].to_bits(), f.cost(*p).to_bits());
+    }
+}
+
+#[test]
+fn insert_keeps_order_and_accuracy() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let t = uniform(100, 1000.0, &mut rng);
+    let mut f = ThreatField::new(&t);
+    let mut all = t.clone();
+    for i in 0..(2 * SIDE_LIST_MAX + 10) {
+        let s = if i % 7 == 0 { 0.0 } else { rng.random_range(0.5..3.0) };
+        let n = th(rng.random_range(0.0..1000.0), rng.random_range(0.0..1000.0), s);
+        f.insert(n);
+        all.push(n);
+        if i % 37 == 0 {
+            let p = Vec2::new(rng.random_range(0.0..1000.0), rng.random_range(0.0..1000.0));
+            assert_close(f.cost(p), threat_cost_direct(&all, p), FIELD_REL_TOL, "after insert");
+        }
+    }
+    assert_eq!(f.threats(), &all[..]);
+    assert_eq!(f.len(), all.len());
+}
+
+#[test]
+fn exact_tolerance_sums_directly() {
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let t = uniform(500, 1000.0, &mut rng);
+    let f = ThreatField::with_tolerance(&t, 0.0);
+    let p = Vec2::new(300.0, 700.0);
+    assert_close(f.cost(p), threat_cost_direct(&t, p), 1e-13, "exact");
+    assert_eq!(ThreatField::with_tolerance(&t, f64::NAN).rel_tol(), 0.0);
+}
+
+/// A random field of one of four kinds, and query points of five kinds.
+fn scenario(seed: u64, kind: u8, n: usize) -> (Vec<Threat>, Vec<Vec2>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let side = 10f64.powf(rng.random_range(1.0..5.0));
+    let mut t = Vec::with_capacity(n);
+    match kind {
+        0 => t = uniform(n, side, &mut rng),
+        1 => {
+            // Clustered: a few tight Gaussian-ish blobs.
+            let centres: Vec<Vec2> =
+                (0..4).map(|_| Vec2::new(rng.random_range(0.0..side), rng.random_range(0.0..side))).collect();
+            for i in 0..n {
+                let c = centres[i % 4];
+                let w = side * 10f64.powf(rng.random_range(-4.0..-1.0));
+                t.push(th(c.x + rng.random_range(-w..w), c.y + rng.random_range(-w..w), rng.random_range(0.0..2.0)));
+            }
+        }
+        2 => {
+            // A few very strong threats among weak ones, some of zero strength.
+            for i in 0..n {
+                let s = match i % 50 {
+                    0 => 1e6,
+                    1..=5 => 0.0,
+                    _ => rng.random_range(1e-3..1.0),
+                };
+                t.push(th(rng.random_range(0.0..side), rng.random_range(0.0..side), s));
+            }
+        }
+        _ => {
+            // Points on a lattice with duplicates.
+            for i in 0..n {
+                let k = (i / 3) as f64;
+                t.push(th((k % 20.0) * side / 20.0, (k / 20.0).floor() * side / 20.0, 1.0));
+            }
+        }
+    }
+    let mut q = Vec::new();
+    for _ in 0..12 {
+        q.push(Vec2::new(rng.random_range(0.0..side), rng.random_range(0.0..side)));
+    }
+    for _ in 0..8 {
+        let a = t[rng.random_range(0..t.len())].position;
+        let off = 10f64.powf(rng.random_range(-9.0..0.0)) * side.max(1.0) * 1e-3;
+        q.push(a + Vec2::new(off, rng.random_range(-off..off)));
+    }
+    for _ in 0..4 {
+        let a = t[rng.random_range(0..t.len())].position;
+        let b = t[rng.random_range(0..t.len())].position;
+        q.push(a.midpoint(b));
+    }
+    for _ in 0..4 {
+        let r = side * 10f64.powf(rng.random_range(0.0..3.0));
+        let phi: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+        q.push(Vec2::new(side / 2.0, side / 2.0) + Vec2::from_heading(phi) * r);
+    }
+    q.push(t[0].position);
+    (t, q)
+}
+
+proptest! {
+    #![proptest_config(Config {
+        cases: 96,
+        rng_seed: RngSeed::Fixed(0x7e1d),
+        failure_persistence: None,
+        .. Config::default()
+    })]
+
+    #[test]
+    fn fast_equals_direct(seed in any::<u64>(), kind in 0u8..4, n in 64usize..1500) {
+        let (t, q) = scenario(seed, kind, n);
+        let f = ThreatField::new(&t);
+        let mut batch = vec![0.0; q.len()];
+        f.costs(&q, &mut batch);
+        for (i, p) in q.iter().enumerate() {
+            let exact = threat_cost_direct(&t, *p);
+            assert_close(batch[i], exact, FIELD_REL_TOL, "fast vs direct");
+            prop_assert_eq!(batch[i].to_bits(), f.cost(*p).to_bits());
+        }
+    }
+
+    #[test]
+    fn fast_equals_direct_after_inserts(seed in any::<u64>(), kind in 0u8..4, n in 64usize..600, extra in 0usize..300) {
+        let (t, q) = scenario(seed, kind, n + extra);
+        let mut f = ThreatField::new(&t[..n]);
+        for x in &t[n..] {
+            f.insert(*x);
+        }
+        prop_assert_eq!(f.threats(), &t[..]);
+        for p in &q {
+            assert_close(f.cost(*p), threat_cost_direct(&t, *p), FIELD_REL_TOL, "after inserts");
+        }
+    }
+}

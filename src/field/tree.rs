@@ -1,0 +1,368 @@
+//! The kd-tree of threats with per-node multipole moments, and the certified traversal.
+//!
+//! See the module docs of [`crate::field`] for the method and the error proof; this file holds the
+//! data layout and the arithmetic.
+
+use crate::geom::Vec2;
+use crate::scenario::Threat;
+use rayon::prelude::*;
+
+/// Largest multipole order `q` (per variable: the expansion keeps `n, m <= q`).
+pub(crate) const ORDER: usize = 10;
+/// Number of stored moments `M_nm`, `0 <= m <= n <= ORDER`.
+const NCOEF: usize = (ORDER + 1) * (ORDER + 2) / 2;
+/// Most threats in a leaf.
+const LEAF_SIZE: usize = 16;
+/// Largest `tau = R / |p - c|` at which a node may be expanded; nearer nodes are opened.
+const TAU_MAX: f64 = 0.75;
+/// Relative inflation of each node radius, so that `|delta_k| <= R` survives rounding.
+const RADIUS_INFLATION: f64 = 1.0 + 1e-12;
+/// Cost of one multipole coefficient in units of one direct term (measured, approximate).
+const COEF_COST: usize = 2;
+/// Deepest possible tree: median splits halve the count, so depth <= log2(n) + 1 < 64.
+const STACK: usize = 64;
+
+/// Index of `M_nm` (`m <= n`) in a node's moment block (complex numbers, interleaved re/im).
+#[inline(always)]
+const fn idx(n: usize, m: usize) -> usize {
+    n * (n + 1) / 2 + m
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    /// Expansion centre `c` (m): the centre of the node's bounding box.
+    cx: f64,
+    cy: f64,
+    /// `R`: an upper bound of `|w_k - c|` over the node's threats (m).
+    radius: f64,
+    /// Scale of the stored moments (m): `radius`, or 1 when the radius is 0.
+    scale: f64,
+    /// `S`: total strength of the node.
+    strength: f64,
+    /// Threat range `start..end` in tree order.
+    start: u32,
+    end: u32,
+    /// Index of the second child (the first child is `self + 1`); 0 for a leaf.
+    right: u32,
+}
+
+/// Diagnostics of one query (see [`super::ThreatField::cost_stats`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct QueryStats {
+    /// Tree nodes popped from the traversal stack.
+    pub nodes_visited: usize,
+    /// Nodes summed with a multipole expansion.
+    pub expansions: usize,
+    /// Threat terms summed directly (tree and side list).
+    pub direct_terms: usize,
+    /// Whether the fast pass missed its certificate and the provable pass ran.
+    pub fallback: bool,
+}
+
+/// How a traversal shares the error budget among nodes.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Budget {
+    /// Heuristic shares `KAPPA * tau^2` of `eps * J_low`; certified only by the final check.
+    Fast,
+    /// Provable shares: `(eps * J_low - E) * S_node / S_unvisited`; the final check always holds.
+    Provable,
+}
+
+/// Heuristic share of the fast pass, per unit `tau^2` (tuned, not part of the proof).
+const KAPPA: f64 = 0.05;
+
+/// Result of one traversal: estimate, certified error bound, certified lower bound.
+pub(crate) struct Outcome {
+    pub est: f64,
+    pub err: f64,
+    pub low: f64,
+}
+
+#[derive(Clone)]
+pub(crate) struct Tree {
+    nodes: Vec<Node>,
+    /// `NCOEF` complex moments per node, `M~_nm = sum_k s_k (d_k / scale)^n conj(d_k / scale)^m`.
+    moments: Vec<f64>,
+    /// Threat coordinates and strengths in tree order (positive strengths only).
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    ss: Vec<f64>,
+}
+
+impl Tree {
+    /// Builds the tree over the threats of positive strength; `None` when there are none.
+    pub(crate) fn build(threats: &[Threat]) -> Option<Tree> {
+        let mut pts: Vec<Threat> = threats.iter().copied().filter(|t| t.strength > 0.0).collect();
+        if pts.is_empty() {
+            return None;
+        }
+        let mut nodes = Vec::with_capacity(2 * pts.len() / LEAF_SIZE + 2);
+        split(&mut pts, 0, &mut nodes);
+        let xs: Vec<f64> = pts.iter().map(|t| t.position.x).collect();
+        let ys: Vec<f64> = pts.iter().map(|t| t.position.y).collect();
+        let ss: Vec<f64> = pts.iter().map(|t| t.strength).collect();
+        let mut moments = vec![0.0; nodes.len() * 2 * NCOEF];
+        moments.par_chunks_mut(2 * NCOEF).zip(nodes.par_iter()).for_each(|(block, node)| {
+            node_moments(node, &xs, &ys, &ss, block);
+        });
+        Some(Tree { nodes, moments, xs, ys, ss })
+    }
+
+    /// Number of threats in the tree.
+    pub(crate) fn len(&self) -> usize {
+        self.xs.len()
+    }
+
+    /// Number of nodes.
+    pub(crate) fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Eq. 1 by direct summation over all threats of the tree.
+    pub(crate) fn direct_all(&self, p: Vec2) -> f64 {
+        direct(&self.xs, &self.ys, &self.ss, p)
+    }
+
+    /// One certified traversal. `low0` is a certified lower bound of the part of `J(p)` not in
+    /// the tree (the side list), used to size the budget.
+    pub(crate) fn eval(
+        &self,
+        p: Vec2,
+        eps: f64,
+        low0: f64,
+        budget: Budget,
+        stats: &mut QueryStats,
+    ) -> Outcome {
+        let mut est = 0.0;
+        let mut err = 0.0;
+        let mut low = low0;
+        let mut unvisited = self.nodes[0].strength;
+        let mut stack = [0u32; STACK];
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            let i = stack[sp] as usize;
+            let node = &self.nodes[i];
+            stats.nodes_visited += 1;
+            let count = (node.end - node.start) as usize;
+            let ux = p.x - node.cx;
+            let uy = p.y - node.cy;
+            let r2 = ux * ux + uy * uy;
+            let rr = node.radius;
+            let mut cheap_direct = false;
+            if rr * rr < TAU_MAX * TAU_MAX * r2 {
+                // Expandable: tau = R / r < TAU_MAX.
+                let r = r2.sqrt();
+                let tau = rr / r;
+                let inv_r4 = 1.0 / (r2 * r2);
+                let sr4 = node.strength * inv_r4;
+                let b = match budget {
+                    Budget::Fast => eps * low * KAPPA * tau * tau,
+                    Budget::Provable => {
+                        let share = if unvisited > 0.0 { (node.strength / unvisited).min(1.0) } else { 1.0 };
+                        (eps * low - err).max(0.0) * share
+                    }
+                };
+                if let Some((q, e)) = choose_order(tau, sr4, b) {
+                    let ncoef = (q + 1) * (q + 2) / 2;
+                    // Otherwise the direct sum below is cheaper (and exact).
+                    cheap_direct = count <= COEF_COST * ncoef;
+                    if !cheap_direct {
+                        let v = self.expand(i, ux, uy, inv_r4, q);
+                        let lower_interval = node.strength / ((r + rr) * (r + rr)).powi(2);
+                        est += v;
+                        err += e;
+                        low += lower_interval.max(v - e);
+                        unvisited -= node.strength;
+                        stats.expansions += 1;
+                        continue;
+                    }
+                }
+            }
+            if node.right == 0 || cheap_direct {
+                let (a, b) = (node.start as usize, node.end as usize);
+                let v = direct(&self.xs[a..b], &self.ys[a..b], &self.ss[a..b], p);
+                est += v;
+                low += v;
+                unvisited -= node.strength;
+                stats.direct_terms += count;
+                continue;
+            }
+            // Open: push the farther child first so that the nearer one is popped next.
+            let left = i + 1;
+            let right = node.right as usize;
+            let dl = dist2(&self.nodes[left], p);
+            let dr = dist2(&self.nodes[right], p);
+            let (near, far) = if dl <= dr { (left, right) } else { (right, left) };
+            stack[sp] = far as u32;
+            stack[sp + 1] = near as u32;
+            sp += 2;
+        }
+        Outcome { est, err, low }
+    }
+
+    /// The order-`q` expansion of node `i` at `u = p - c`: `|u|^-4 sum_{n,m<=q} a_n conj(a_m) M~_nm`
+    /// with `a_n = (n + 1) w^n`, `w = scale / u`.
+    #[inline]
+    fn expand(&self, i: usize, ux: f64, uy: f64, inv_r4: f64, q: usize) -> f64 {
+        let node = &self.nodes[i];
+        let mom = &self.moments[i * 2 * NCOEF..(i + 1) * 2 * NCOEF];
+        // w = scale / u = scale * conj(u) / |u|^2.
+        let k = node.scale / (ux * ux + uy * uy);
+        let (wr, wi) = (k * ux, -k * uy);
+        let mut ar = [0.0f64; ORDER + 1];
+        let mut ai = [0.0f64; ORDER + 1];
+        let (mut pr, mut pi) = (1.0, 0.0);
+        for n in 0..=q {
+            let c = (n + 1) as f64;
+            ar[n] = c * pr;
+            ai[n] = c * pi;
+            let t = pr * wr - pi * wi;
+            pi = pr * wi + pi * wr;
+            pr = t;
+        }
+        let mut total = 0.0;
+        for n in 0..=q {
+            let base = 2 * idx(n, 0);
+            // acc = sum_{m<n} conj(a_m) M_nm
+            let (mut sr, mut si) = (0.0, 0.0);
+            for m in 0..n {
+                let (mr, mi) = (mom[base + 2 * m], mom[base + 2 * m + 1]);
+                sr += ar[m] * mr + ai[m] * mi;
+                si += ar[m] * mi - ai[m] * mr;
+            }
+            let re_an_acc = ar[n] * sr - ai[n] * si;
+            let mnn = mom[base + 2 * n];
+            total += 2.0 * re_an_acc + (ar[n] * ar[n] + ai[n] * ai[n]) * mnn;
+        }
+        total * inv_r4
+    }
+}
+
+/// Squared distance from `p` to a node's centre (m^2), to order the children.
+#[inline(always)]
+fn dist2(node: &Node, p: Vec2) -> f64 {
+    let dx = p.x - node.cx;
+    let dy = p.y - node.cy;
+    dx * dx + dy * dy
+}
+
+/// Smallest order `q <= ORDER` whose truncation bound `S r^-4 e_q(tau)` is at most `budget`,
+/// with that bound. `e_q(tau) = T_q (2 / (1 - tau)^2 - T_q)`,
+/// `T_q = tau^(q+1) ((q + 2) - (q + 1) tau) / (1 - tau)^2`.
+#[inline]
+fn choose_order(tau: f64, sr4: f64, budget: f64) -> Option<(usize, f64)> {
+    let om = 1.0 - tau;
+    let inv_om2 = 1.0 / (om * om);
+    let mut tp = tau; // tau^(q+1)
+    for q in 0..=ORDER {
+        let t = tp * ((q + 2) as f64 - (q + 1) as f64 * tau) * inv_om2;
+        let e = sr4 * t * (2.0 * inv_om2 - t);
+        if e <= budget {
+            return Some((q, e));
+        }
+        tp *= tau;
+    }
+    None
+}
+
+/// Eq. 1 over a slice of threats in structure-of-arrays form. A threat exactly at `p` gives `+inf`.
+#[inline]
+pub(crate) fn direct(xs: &[f64], ys: &[f64], ss: &[f64], p: Vec2) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let n = xs.len().min(ys.len()).min(ss.len());
+    let chunks = n / 4;
+    for c in 0..chunks {
+        for l in 0..4 {
+            let k = 4 * c + l;
+            let dx = p.x - xs[k];
+            let dy = p.y - ys[k];
+            let d2 = dx * dx + dy * dy;
+            acc[l] += ss[k] / (d2 * d2);
+        }
+    }
+    let mut tail = 0.0;
+    for k in 4 * chunks..n {
+        let dx = p.x - xs[k];
+        let dy = p.y - ys[k];
+        let d2 = dx * dx + dy * dy;
+        tail += ss[k] / (d2 * d2);
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// Recursive median split on the longer side of the bounding box; pushes nodes in preorder.
+fn split(pts: &mut [Threat], start: usize, nodes: &mut Vec<Node>) {
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let mut strength = 0.0;
+    for t in pts.iter() {
+        x0 = x0.min(t.position.x);
+        x1 = x1.max(t.position.x);
+        y0 = y0.min(t.position.y);
+        y1 = y1.max(t.position.y);
+        strength += t.strength;
+    }
+    let cx = 0.5 * (x0 + x1);
+    let cy = 0.5 * (y0 + y1);
+    let mut r2max: f64 = 0.0;
+    for t in pts.iter() {
+        let dx = t.position.x - cx;
+        let dy = t.position.y - cy;
+        r2max = r2max.max(dx * dx + dy * dy);
+    }
+    let radius = r2max.sqrt() * RADIUS_INFLATION;
+    let me = nodes.len();
+    nodes.push(Node {
+        cx,
+        cy,
+        radius,
+        scale: if radius > 0.0 { radius } else { 1.0 },
+        strength,
+        start: start as u32,
+        end: (start + pts.len()) as u32,
+        right: 0,
+    });
+    if pts.len() <= LEAF_SIZE {
+        return;
+    }
+    let mid = pts.len() / 2;
+    if x1 - x0 >= y1 - y0 {
+        pts.select_nth_unstable_by(mid, |a, b| a.position.x.total_cmp(&b.position.x));
+    } else {
+        pts.select_nth_unstable_by(mid, |a, b| a.position.y.total_cmp(&b.position.y));
+    }
+    let (lo, hi) = pts.split_at_mut(mid);
+    split(lo, start, nodes);
+    let right = nodes.len() as u32;
+    nodes[me].right = right;
+    split(hi, start + mid, nodes);
+}
+
+/// Scaled moments of one node, summed directly over its threats.
+fn node_moments(node: &Node, xs: &[f64], ys: &[f64], ss: &[f64], block: &mut [f64]) {
+    let inv = 1.0 / node.scale;
+    let mut pr = [0.0f64; ORDER + 1];
+    let mut pi = [0.0f64; ORDER + 1];
+    for k in node.start as usize..node.end as usize {
+        let tr = (xs[k] - node.cx) * inv;
+        let ti = (ys[k] - node.cy) * inv;
+        let s = ss[k];
+        let (mut a, mut b) = (1.0, 0.0);
+        for n in 0..=ORDER {
+            pr[n] = a;
+            pi[n] = b;
+            let t = a * tr - b * ti;
+            b = a * ti + b * tr;
+            a = t;
+        }
+        for n in 0..=ORDER {
+            let base = 2 * idx(n, 0);
+            let (snr, sni) = (s * pr[n], s * pi[n]);
+            for m in 0..=n {
+                // s t^n conj(t^m)
+                block[base + 2 * m] += snr * pr[m] + sni * pi[m];
+                block[base + 2 * m + 1] += sni * pr[m] - snr * pi[m];
+            }
+        }
+    }
+}
