@@ -46,7 +46,7 @@
 //! `L = sum low_node` (exact value for direct nodes, `max(S/(r+R)^4, est - e)` for expanded ones),
 //! hence `|Ĵ - J| <= E` and `L <= J`. Two budget rules are used:
 //!
-//! 1. *Fast pass* (heuristic share `0.05 tau^2 eps L` per node). Its result is returned only if
+//! 1. *Fast pass* (heuristic share `0.15 tau^2 eps L` per node). Its result is returned only if
 //!    the certificate `E <= eps L` holds at the end; then `|Ĵ - J| <= E <= eps L <= eps J`.
 //! 2. *Provable pass*, run when the certificate fails (rare): a node may spend
 //!    `(eps L - E) * S_node / S_unvisited`, at most the unspent budget, so `E <= eps L` is an
@@ -55,11 +55,13 @@
 //! Threats added by [`ThreatField::insert`] wait in a side list summed exactly (and counted in
 //! `L` from the start) until it holds [`SIDE_LIST_MAX`] threats, when the tree is rebuilt.
 //!
-//! *Rounding.* All terms are non-negative, so the floating-point sum of `n` terms has relative
-//! error at most `n 2^-53` (< 1e-11 for `n <= 10^5`); an expansion's terms are bounded by
-//! `((1 + tau)/(1 - tau))^4 <= 5000` times its value, which keeps its rounding below 1e-11
-//! relative as well. The budget therefore uses `0.999 rel_tol`, leaving `1e-3 rel_tol` for
-//! rounding (enough for `rel_tol >= 1e-8`).
+//! *Rounding.* All terms are non-negative, so a floating-point sum of `n` of them has relative
+//! error at most `n u` (`u = 2^-53`). A node's moments carry absolute errors at most
+//! `n_node u S`; an accepted expansion (`tau < 0.75`) has terms whose absolute values add up to
+//! at most `((1 + tau)/(1 - tau))^4 < 2401` times its value. Together the rounding stays below
+//! `4 * 2401 (n + 200) u` relative (1.1e-7 for `n = 10^5`), so the budget uses
+//! `rel_tol - 4 * 2401 (n + 200) u` and the total, truncation plus rounding, stays within
+//! `rel_tol` (for very large `n` the budget shrinks towards exact summation).
 //!
 //! *Special values.* A query exactly on a threat of positive strength gives `+inf`; a threat of
 //! strength 0 adds nothing anywhere (not even on itself, where `0/0` would be NaN); no threats,
@@ -83,8 +85,13 @@ pub const DIRECT_MAX: usize = 64;
 /// Most pop-up threats kept in the side list before [`ThreatField::insert`] rebuilds the tree.
 pub const SIDE_LIST_MAX: usize = 128;
 
-/// Share of the tolerance given to the truncation bound; the rest covers rounding.
-const ROUNDING_RESERVE: f64 = 0.999;
+/// Relative rounding bound per threat (see the module docs): `4 * 2401 * 2^-53`.
+const ROUNDING_PER_THREAT: f64 = 4.0 * 2401.0 * f64::EPSILON / 2.0;
+
+/// The truncation budget left once rounding of `n` threats is set aside.
+fn truncation_budget(rel_tol: f64, n: usize) -> f64 {
+    (rel_tol - ROUNDING_PER_THREAT * (n as f64 + 200.0)).max(0.0)
+}
 
 /// Eq. 1 by direct summation: the tested reference. `p` in m, result in `1/m^4` (times strength).
 ///
@@ -213,7 +220,7 @@ impl ThreatField {
             stats.direct_terms += tree.len();
             return (side + tree.direct_all(p), stats);
         }
-        let eps = self.rel_tol * ROUNDING_RESERVE;
+        let eps = truncation_budget(self.rel_tol, self.threats.len());
         let fast = tree.eval(p, eps, side, Budget::Fast, &mut stats);
         if fast.err <= eps * fast.low {
             return (side + fast.est, stats);
@@ -231,11 +238,22 @@ impl ThreatField {
     /// If `points` and `out` differ in length (a caller bug).
     pub fn costs(&self, points: &[Vec2], out: &mut [f64]) {
         assert_eq!(points.len(), out.len(), "costs: points and out differ in length");
-        points
-            .par_iter()
-            .zip(out.par_iter_mut())
+        if points.len() < BATCH_SORT_MIN || self.tree.is_none() {
+            points.par_iter().zip(out.par_iter_mut()).with_min_len(512).for_each(|(p, o)| *o = self.cost(*p));
+            return;
+        }
+        // Visit the points in Morton (Z-curve) order so that consecutive queries walk the same
+        // nodes (cache locality); each value still depends on its own point only.
+        let order = morton_order(points);
+        let mut values = vec![0.0; points.len()];
+        values
+            .par_iter_mut()
+            .zip(order.par_iter())
             .with_min_len(512)
-            .for_each(|(p, o)| *o = self.cost(*p));
+            .for_each(|(v, &i)| *v = self.cost(points[i as usize]));
+        for (v, &i) in values.iter().zip(&order) {
+            out[i as usize] = *v;
+        }
     }
 
     /// Adds a (pop-up) threat: appended to a side list summed directly, `O(1)`; every
@@ -270,6 +288,46 @@ impl ThreatField {
     pub fn rel_tol(&self) -> f64 {
         self.rel_tol
     }
+}
+
+/// Batches at least this long are evaluated in Morton order.
+const BATCH_SORT_MIN: usize = 4096;
+
+/// Indices of `points` sorted along a Z-order curve over their bounding box (non-finite points
+/// last, in input order).
+fn morton_order(points: &[Vec2]) -> Vec<u32> {
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    for p in points.iter().filter(|p| p.is_finite()) {
+        x0 = x0.min(p.x);
+        x1 = x1.max(p.x);
+        y0 = y0.min(p.y);
+        y1 = y1.max(p.y);
+    }
+    let sx = if x1 > x0 { 65535.0 / (x1 - x0) } else { 0.0 };
+    let sy = if y1 > y0 { 65535.0 / (y1 - y0) } else { 0.0 };
+    let spread = |v: u32| -> u64 {
+        let mut v = v as u64 & 0xffff;
+        v = (v | (v << 8)) & 0x00ff_00ff;
+        v = (v | (v << 4)) & 0x0f0f_0f0f;
+        v = (v | (v << 2)) & 0x3333_3333;
+        (v | (v << 1)) & 0x5555_5555
+    };
+    let mut keyed: Vec<(u64, u32)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let key = if p.is_finite() {
+                let gx = ((p.x - x0) * sx) as u32;
+                let gy = ((p.y - y0) * sy) as u32;
+                spread(gx) | (spread(gy) << 1)
+            } else {
+                u64::MAX
+            };
+            (key, i as u32)
+        })
+        .collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
 }
 
 #[cfg(test)]

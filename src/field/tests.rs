@@ -115,7 +115,7 @@ fn provable_pass_alone_meets_the_bound() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let t = uniform(5000, 10_000.0, &mut rng);
     let tree = Tree::build(&t).expect("threats");
-    let eps = FIELD_REL_TOL * ROUNDING_RESERVE;
+    let eps = truncation_budget(FIELD_REL_TOL, t.len());
     for _ in 0..200 {
         let p = Vec2::new(rng.random_range(-1000.0..11_000.0), rng.random_range(-1000.0..11_000.0));
         let o = tree.eval(p, eps, 0.0, Budget::Provable, &mut QueryStats::default());
@@ -132,7 +132,7 @@ fn batch_is_deterministic_across_thread_counts() {
     let t = uniform(3000, 5000.0, &mut rng);
     let f = ThreatField::new(&t);
     let pts: Vec<Vec2> =
-        (0..4000).map(|_| Vec2::new(rng.random_range(0.0..5000.0), rng.random_range(0.0..5000.0))).collect();
+        (0..6000).map(|_| Vec2::new(rng.random_range(0.0..5000.0), rng.random_range(0.0..5000.0))).collect();
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
         let mut out = vec![0.0; pts.len()];

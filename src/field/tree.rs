@@ -18,7 +18,7 @@ const TAU_MAX: f64 = 0.75;
 /// Relative inflation of each node radius, so that `|delta_k| <= R` survives rounding.
 const RADIUS_INFLATION: f64 = 1.0 + 1e-12;
 /// Cost of one multipole coefficient in units of one direct term (measured, approximate).
-const COEF_COST: usize = 2;
+const COEF_COST: usize = 4;
 /// Deepest possible tree: median splits halve the count, so depth <= log2(n) + 1 < 64.
 const STACK: usize = 64;
 
@@ -69,7 +69,7 @@ pub(crate) enum Budget {
 }
 
 /// Heuristic share of the fast pass, per unit `tau^2` (tuned, not part of the proof).
-const KAPPA: f64 = 0.05;
+const KAPPA: f64 = 0.15;
 
 /// Result of one traversal: estimate, certified error bound, certified lower bound.
 pub(crate) struct Outcome {
@@ -254,6 +254,11 @@ fn dist2(node: &Node, p: Vec2) -> f64 {
 fn choose_order(tau: f64, sr4: f64, budget: f64) -> Option<(usize, f64)> {
     let om = 1.0 - tau;
     let inv_om2 = 1.0 / (om * om);
+    // Most rejected nodes fail even at the highest order: test it first.
+    let top = tau.powi(ORDER as i32 + 1) * ((ORDER + 2) as f64 - (ORDER + 1) as f64 * tau) * inv_om2;
+    if sr4 * top * (2.0 * inv_om2 - top) > budget {
+        return None;
+    }
     let mut tp = tau; // tau^(q+1)
     for q in 0..=ORDER {
         let t = tp * ((q + 2) as f64 - (q + 1) as f64 * tau) * inv_om2;
