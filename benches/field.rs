@@ -40,6 +40,38 @@ fn main() {
             fb
         );
     }
+    {
+        // Clustered: 100k threats in 20 blobs of 1 km, queries uniform and near threats.
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let centres: Vec<Vec2> =
+            (0..20).map(|_| Vec2::new(rng.random_range(0.0..SIDE), rng.random_range(0.0..SIDE))).collect();
+        let t: Vec<Threat> = (0..100_000)
+            .map(|i| Threat {
+                position: centres[i % 20] + Vec2::new(rng.random_range(-500.0..500.0), rng.random_range(-500.0..500.0)),
+                strength: 1.0,
+            })
+            .collect();
+        let mut q: Vec<Vec2> =
+            (0..20_000).map(|_| Vec2::new(rng.random_range(0.0..SIDE), rng.random_range(0.0..SIDE))).collect();
+        q.extend((0..20_000).map(|i| t[i * 5].position + Vec2::new(3.0, -2.0)));
+        let f = ThreatField::new(&t);
+        let (mut nodes, mut dir, mut fb) = (0usize, 0usize, 0usize);
+        let t0 = std::time::Instant::now();
+        for p in &q {
+            let (_, s) = f.cost_stats(*p);
+            nodes += s.nodes_visited;
+            dir += s.direct_terms;
+            fb += s.fallback as usize;
+        }
+        let k = q.len() as f64;
+        println!(
+            "clustered n=100000, {} queries (half near threats): {:.1} us/query single-threaded, {:.1} nodes, {:.1} direct terms, {fb} fallbacks",
+            q.len(),
+            t0.elapsed().as_secs_f64() * 1e6 / k,
+            nodes as f64 / k,
+            dir as f64 / k
+        );
+    }
     if std::env::var("FIELD_STATS_ONLY").is_ok() {
         return;
     }

@@ -154,8 +154,9 @@ impl ThreatField {
         Self::with_tolerance(threats, FIELD_REL_TOL)
     }
 
-    /// Builds the field with relative tolerance `rel_tol` (dimensionless). A tolerance that is
-    /// not a positive number (0, negative, NaN) means exact: every term is summed directly.
+    /// Builds the field with relative tolerance `rel_tol` (dimensionless, capped at 0.5). A
+    /// tolerance that is not a positive number (0, negative, NaN) means exact: every term is
+    /// summed directly.
     pub fn with_tolerance(threats: &[Threat], rel_tol: f64) -> Self {
         let rel_tol = if rel_tol > 0.0 { rel_tol.min(0.5) } else { 0.0 };
         let mut field = ThreatField {

@@ -247,6 +247,9 @@ proptest! {
     fn fast_equals_direct(seed in any::<u64>(), kind in 0u8..4, n in 64usize..1500) {
         let (t, q) = scenario(seed, kind, n);
         let f = ThreatField::new(&t);
+        if let Some(tree) = &f.tree {
+            prop_assert_eq!(tree.check(), Ok(()));
+        }
         let mut batch = vec![0.0; q.len()];
         f.costs(&q, &mut batch);
         for (i, p) in q.iter().enumerate() {

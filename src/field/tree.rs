@@ -108,6 +108,38 @@ impl Tree {
         Some(Tree { nodes, moments, xs, ys, ss })
     }
 
+    /// Checks the invariants the error proof relies on: children partition their parent's threat
+    /// range, every threat lies within its node's radius, node strengths are the sums.
+    #[cfg(test)]
+    pub(crate) fn check(&self) -> Result<(), String> {
+        for (i, node) in self.nodes.iter().enumerate() {
+            let (a, b) = (node.start as usize, node.end as usize);
+            if a >= b || b > self.xs.len() {
+                return Err(format!("node {i}: bad range {a}..{b}"));
+            }
+            let mut s = 0.0;
+            for k in a..b {
+                let d = ((self.xs[k] - node.cx).powi(2) + (self.ys[k] - node.cy).powi(2)).sqrt();
+                if d > node.radius {
+                    return Err(format!("node {i}: threat {k} at {d} outside radius {}", node.radius));
+                }
+                s += self.ss[k];
+            }
+            if (s - node.strength).abs() > 1e-12 * s {
+                return Err(format!("node {i}: strength {} != sum {s}", node.strength));
+            }
+            if node.right != 0 {
+                let (l, r) = (&self.nodes[i + 1], &self.nodes[node.right as usize]);
+                if l.start != node.start || l.end != r.start || r.end != node.end {
+                    return Err(format!("node {i}: children do not partition {a}..{b}"));
+                }
+            } else if b - a > LEAF_SIZE {
+                return Err(format!("leaf {i} holds {} threats", b - a));
+            }
+        }
+        Ok(())
+    }
+
     /// Number of threats in the tree.
     pub(crate) fn len(&self) -> usize {
         self.xs.len()
