@@ -1,0 +1,335 @@
+//! Threat field, Eq. 1 (SPEC §2): `J(p) = sum_k s_k / d(p, TH_k)^4` over all known threats.
+//!
+//! [`threat_cost_direct`] is the definition, summed term by term. [`ThreatField`] gives the same
+//! number to a proven relative error [`FIELD_REL_TOL`] (1e-6) at every point, in about
+//! `O(log n)` work per query after an `O(n log n)` build.
+//!
+//! # Method
+//!
+//! Threats of positive strength go into a kd-tree (median split on the longer side, leaves of at
+//! most 16). Every node stores its centre `c` (the bounding-box centre), a radius `R` with
+//! `|w_k - c| <= R` for each of its threats `w_k`, its total strength `S`, and the complex
+//! moments `M_nm = sum_k s_k delta_k^n conj(delta_k)^m`, `delta_k = w_k - c`, `0 <= n, m <= 10`
+//! (stored scaled by `R^(n+m)`, for `m <= n` only: `M_mn = conj(M_nm)`).
+//!
+//! Write points as complex numbers and let `u = p - c`, `r = |u|`, `tau = R / r < 1`,
+//! `t_k = delta_k / u` (so `|t_k| <= tau`). Then `p - w_k = u (1 - t_k)` and
+//!
+//! ```text
+//! |p - w_k|^-4 = r^-4 |(1 - t_k)^-2|^2,   (1 - t)^-2 = sum_{n>=0} (n + 1) t^n.
+//! ```
+//!
+//! Truncating the series at `n <= q` (`A_q(t)`, tail `B_q(t)`) gives the order-`q` expansion of
+//! the node:
+//!
+//! ```text
+//! J_node(p) ≈ r^-4 sum_k s_k |A_q(t_k)|^2 = r^-4 sum_{n,m<=q} (n+1)(m+1) u^-n conj(u)^-m M_nm.
+//! ```
+//!
+//! # Error bound of one node
+//!
+//! With `F = (1 - tau)^-2 = sum (n + 1) tau^n` and
+//! `T_q = sum_{n>q} (n + 1) tau^n = tau^(q+1) ((q + 2) - (q + 1) tau) / (1 - tau)^2`, each threat
+//! has `|B_q(t_k)| <= T_q` and `|A_q(t_k)| <= F - T_q`, so
+//! `| |A + B|^2 - |A|^2 | <= 2 |A| |B| + |B|^2 <= T_q (2 F - T_q) =: e_q(tau)`. Summing with the
+//! weights `s_k >= 0`: `|J_node - expansion| <= S r^-4 e_q(tau)`. Besides, every term is at least
+//! `s_k / (r + R)^4`, so `J_node >= S / (r + R)^4` and `J_node >= expansion - S r^-4 e_q`.
+//!
+//! # Error bound of a query
+//!
+//! A query walks the tree from the root, nearer child first (the nearest threats dominate
+//! `1/d^4`, so the certified lower bound `L` grows fast). A node with `tau < 0.75` whose bound
+//! `S r^-4 e_q` fits its share of the budget for some `q <= 10` is summed by its expansion (or
+//! directly, if that is cheaper); a leaf is summed directly; any other node is opened. Children
+//! partition their parent, so the summed nodes partition the threats and
+//! `J = sum_nodes J_node` exactly. The query keeps `E = sum e_node` (error bound) and
+//! `L = sum low_node` (exact value for direct nodes, `max(S/(r+R)^4, est - e)` for expanded ones),
+//! hence `|Ĵ - J| <= E` and `L <= J`. Two budget rules are used:
+//!
+//! 1. *Fast pass* (heuristic share `0.15 tau^2 eps L` per node). Its result is returned only if
+//!    the certificate `E <= eps L` holds at the end; then `|Ĵ - J| <= E <= eps L <= eps J`.
+//! 2. *Provable pass*, run when the certificate fails (rare): a node may spend
+//!    `(eps L - E) * S_node / S_unvisited`, at most the unspent budget, so `E <= eps L` is an
+//!    invariant (`L` only grows), and again `|Ĵ - J| <= eps J`.
+//!
+//! Threats added by [`ThreatField::insert`] wait in a side list summed exactly (and counted in
+//! `L` from the start) until it holds [`SIDE_LIST_MAX`] threats, when the tree is rebuilt.
+//!
+//! *Rounding.* All terms are non-negative, so a floating-point sum of `n` of them has relative
+//! error at most `n u` (`u = 2^-53`). A node's moments carry absolute errors at most
+//! `n_node u S`; an accepted expansion (`tau < 0.75`) has terms whose absolute values add up to
+//! at most `((1 + tau)/(1 - tau))^4 < 2401` times its value. Together the rounding stays below
+//! `4 * 2401 (n + 200) u` relative (1.1e-7 for `n = 10^5`), so the budget uses
+//! `rel_tol - 4 * 2401 (n + 200) u` and the total, truncation plus rounding, stays within
+//! `rel_tol` (for very large `n` the budget shrinks towards exact summation).
+//!
+//! *Special values.* A query exactly on a threat of positive strength gives `+inf`; a threat of
+//! strength 0 adds nothing anywhere (not even on itself, where `0/0` would be NaN); no threats,
+//! or only zero strengths, give 0.
+
+mod tree;
+
+use crate::geom::Vec2;
+use crate::scenario::Threat;
+use rayon::prelude::*;
+use std::fmt;
+pub use tree::QueryStats;
+use tree::{Budget, Tree, direct};
+
+/// Relative error bound guaranteed by [`ThreatField`] (1e-6): SPEC §2.
+pub const FIELD_REL_TOL: f64 = 1e-6;
+
+/// Below this many threats of positive strength no tree is built; every query sums directly.
+pub const DIRECT_MAX: usize = 64;
+
+/// Most pop-up threats kept in the side list before [`ThreatField::insert`] rebuilds the tree.
+pub const SIDE_LIST_MAX: usize = 128;
+
+/// Relative rounding bound per threat (see the module docs): `4 * 2401 * 2^-53`.
+const ROUNDING_PER_THREAT: f64 = 4.0 * 2401.0 * f64::EPSILON / 2.0;
+
+/// The truncation budget left once rounding of `n` threats is set aside.
+fn truncation_budget(rel_tol: f64, n: usize) -> f64 {
+    (rel_tol - ROUNDING_PER_THREAT * (n as f64 + 200.0)).max(0.0)
+}
+
+/// Eq. 1 by direct summation: the tested reference. `p` in m, result in `1/m^4` (times strength).
+///
+/// A point exactly on a threat of positive strength gives `+inf`; threats of strength 0 add 0.
+pub fn threat_cost_direct(threats: &[Threat], p: Vec2) -> f64 {
+    threats
+        .iter()
+        .filter(|t| t.strength > 0.0)
+        .map(|t| {
+            let d2 = p.dist2(t.position);
+            t.strength / (d2 * d2)
+        })
+        .sum()
+}
+
+/// Eq. 1 to a proven relative error (default [`FIELD_REL_TOL`]), for many queries.
+///
+/// ```
+/// use uavcoop::field::{ThreatField, threat_cost_direct, FIELD_REL_TOL};
+/// use uavcoop::geom::Vec2;
+/// use uavcoop::scenario::Threat;
+///
+/// let threats: Vec<Threat> = (0..500)
+///     .map(|i| Threat { position: Vec2::new((i % 25) as f64 * 100.0, (i / 25) as f64 * 100.0), strength: 1.0 })
+///     .collect();
+/// let field = ThreatField::new(&threats);
+/// let p = Vec2::new(1234.5, 987.6);
+/// let (fast, exact) = (field.cost(p), threat_cost_direct(&threats, p));
+/// assert!((fast - exact).abs() <= FIELD_REL_TOL * exact);
+/// ```
+#[derive(Clone)]
+pub struct ThreatField {
+    /// All threats, in insertion order.
+    threats: Vec<Threat>,
+    /// Tree over the positive-strength threats present at the last (re)build.
+    tree: Option<Tree>,
+    /// Positive-strength threats not in the tree (structure of arrays): summed directly.
+    side_x: Vec<f64>,
+    side_y: Vec<f64>,
+    side_s: Vec<f64>,
+    /// Requested relative tolerance.
+    rel_tol: f64,
+}
+
+impl fmt::Debug for ThreatField {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("ThreatField")
+            .field("threats", &self.threats.len())
+            .field("tree_threats", &self.tree.as_ref().map_or(0, Tree::len))
+            .field("tree_nodes", &self.tree.as_ref().map_or(0, Tree::node_count))
+            .field("side_list", &self.side_s.len())
+            .field("rel_tol", &self.rel_tol)
+            .finish()
+    }
+}
+
+impl ThreatField {
+    /// Builds the field with the tolerance [`FIELD_REL_TOL`]; `O(n log n)`.
+    pub fn new(threats: &[Threat]) -> Self {
+        Self::with_tolerance(threats, FIELD_REL_TOL)
+    }
+
+    /// Builds the field with relative tolerance `rel_tol` (dimensionless, capped at 0.5). A
+    /// tolerance that is not a positive number (0, negative, NaN) means exact: every term is
+    /// summed directly.
+    pub fn with_tolerance(threats: &[Threat], rel_tol: f64) -> Self {
+        let rel_tol = if rel_tol > 0.0 { rel_tol.min(0.5) } else { 0.0 };
+        let mut field = ThreatField {
+            threats: threats.to_vec(),
+            tree: None,
+            side_x: Vec::new(),
+            side_y: Vec::new(),
+            side_s: Vec::new(),
+            rel_tol,
+        };
+        field.rebuild();
+        field
+    }
+
+    /// Puts every positive-strength threat into a fresh tree (or the side list when few).
+    fn rebuild(&mut self) {
+        self.side_x.clear();
+        self.side_y.clear();
+        self.side_s.clear();
+        let positive = self.threats.iter().filter(|t| t.strength > 0.0).count();
+        if positive >= DIRECT_MAX && self.rel_tol > 0.0 {
+            self.tree = Tree::build(&self.threats);
+        } else {
+            self.tree = None;
+            for t in self.threats.iter().filter(|t| t.strength > 0.0) {
+                self.side_x.push(t.position.x);
+                self.side_y.push(t.position.y);
+                self.side_s.push(t.strength);
+            }
+        }
+    }
+
+    fn push_side(&mut self, t: &Threat) {
+        self.side_x.push(t.position.x);
+        self.side_y.push(t.position.y);
+        self.side_s.push(t.strength);
+    }
+
+    /// `J(p)` of Eq. 1 (`p` in m), within the relative tolerance of the field.
+    ///
+    /// Allocation-free. `+inf` on a threat of positive strength; NaN only for a NaN point.
+    pub fn cost(&self, p: Vec2) -> f64 {
+        self.cost_impl::<false>(p).0
+    }
+
+    /// [`cost`](Self::cost) with the traversal's diagnostics (same value, same bits).
+    pub fn cost_stats(&self, p: Vec2) -> (f64, QueryStats) {
+        self.cost_impl::<true>(p)
+    }
+
+    #[inline]
+    fn cost_impl<const STATS: bool>(&self, p: Vec2) -> (f64, QueryStats) {
+        let mut stats = QueryStats::default();
+        let side = direct(&self.side_x, &self.side_y, &self.side_s, p);
+        if STATS {
+            stats.direct_terms += self.side_s.len();
+        }
+        let Some(tree) = &self.tree else {
+            return (side, stats);
+        };
+        if !p.is_finite() {
+            stats.direct_terms += tree.len();
+            return (side + tree.direct_all(p), stats);
+        }
+        let eps = truncation_budget(self.rel_tol, self.threats.len());
+        let fast = tree.eval(p, eps, side, Budget::Fast, &mut stats);
+        if fast.err <= eps * fast.low {
+            return (side + fast.est, stats);
+        }
+        stats.fallback = true;
+        let sure = tree.eval(p, eps, side, Budget::Provable, &mut stats);
+        debug_assert!(sure.err <= eps * sure.low);
+        (side + sure.est, stats)
+    }
+
+    /// [`cost`](Self::cost) at every point, in parallel (rayon). Each entry depends on its point
+    /// only, so the bits do not depend on the thread count.
+    ///
+    /// # Panics
+    /// If `points` and `out` differ in length (a caller bug).
+    pub fn costs(&self, points: &[Vec2], out: &mut [f64]) {
+        assert_eq!(points.len(), out.len(), "costs: points and out differ in length");
+        if points.len() < BATCH_SORT_MIN || self.tree.is_none() {
+            points.par_iter().zip(out.par_iter_mut()).with_min_len(512).for_each(|(p, o)| *o = self.cost(*p));
+            return;
+        }
+        // Visit the points in Morton (Z-curve) order so that consecutive queries walk the same
+        // nodes (cache locality); each value still depends on its own point only.
+        let order = morton_order(points);
+        let mut values = vec![0.0; points.len()];
+        values
+            .par_iter_mut()
+            .zip(order.par_iter())
+            .with_min_len(512)
+            .for_each(|(v, &i)| *v = self.cost(points[i as usize]));
+        for (v, &i) in values.iter().zip(&order) {
+            out[i as usize] = *v;
+        }
+    }
+
+    /// Adds a (pop-up) threat: appended to a side list summed directly, `O(1)`; every
+    /// [`SIDE_LIST_MAX`] insertions the tree is rebuilt (`O(n log n)`, amortised
+    /// `O(n log n / SIDE_LIST_MAX)` per insertion).
+    pub fn insert(&mut self, threat: Threat) {
+        self.threats.push(threat);
+        if threat.strength > 0.0 {
+            self.push_side(&threat);
+            if self.side_s.len() > SIDE_LIST_MAX {
+                self.rebuild();
+            }
+        }
+    }
+
+    /// All threats, in insertion order.
+    pub fn threats(&self) -> &[Threat] {
+        &self.threats
+    }
+
+    /// Number of threats (including zero-strength ones).
+    pub fn len(&self) -> usize {
+        self.threats.len()
+    }
+
+    /// Whether there are no threats.
+    pub fn is_empty(&self) -> bool {
+        self.threats.is_empty()
+    }
+
+    /// The relative tolerance this field guarantees (dimensionless).
+    pub fn rel_tol(&self) -> f64 {
+        self.rel_tol
+    }
+}
+
+/// Batches at least this long are evaluated in Morton order.
+const BATCH_SORT_MIN: usize = 4096;
+
+/// Indices of `points` sorted along a Z-order curve over their bounding box (non-finite points
+/// last, in input order).
+fn morton_order(points: &[Vec2]) -> Vec<u32> {
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    for p in points.iter().filter(|p| p.is_finite()) {
+        x0 = x0.min(p.x);
+        x1 = x1.max(p.x);
+        y0 = y0.min(p.y);
+        y1 = y1.max(p.y);
+    }
+    let sx = if x1 > x0 { 65535.0 / (x1 - x0) } else { 0.0 };
+    let sy = if y1 > y0 { 65535.0 / (y1 - y0) } else { 0.0 };
+    let spread = |v: u32| -> u64 {
+        let mut v = v as u64 & 0xffff;
+        v = (v | (v << 8)) & 0x00ff_00ff;
+        v = (v | (v << 4)) & 0x0f0f_0f0f;
+        v = (v | (v << 2)) & 0x3333_3333;
+        (v | (v << 1)) & 0x5555_5555
+    };
+    let mut keyed: Vec<(u64, u32)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let key = if p.is_finite() {
+                let gx = ((p.x - x0) * sx) as u32;
+                let gy = ((p.y - y0) * sy) as u32;
+                spread(gx) | (spread(gy) << 1)
+            } else {
+                u64::MAX
+            };
+            (key, i as u32)
+        })
+        .collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+#[cfg(test)]
+mod tests;
