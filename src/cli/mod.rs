@@ -1,12 +1,18 @@
 //! Command-line interface: raw flags → validated settings → library calls → files.
 
 mod bench;
+mod progress;
+mod table;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
+use progress::Progress;
 use std::path::{Path, PathBuf};
+use uavcoop::assignment::{self, Solver};
+use uavcoop::decide::{Agent, MissionPlan, Targeting, plan_mission};
 use uavcoop::export::{self, json};
-use uavcoop::assignment::Solver;
+use uavcoop::geom::Pose;
+use uavcoop::sim::{SimOptions, SimResult, simulate};
 use uavcoop::scenario::{self, Format, Scenario, ScenarioError};
 
 /// The paper's mission (SPEC §8), the default input of every command.
@@ -24,13 +30,46 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Plan the t = 0 decision: triangulation, graph, optimal paths, costs → DIR/plan.json.
+    /// The paper's whole pipeline: plan + simulation, every output and figure, in DIR.
+    Mission {
+        /// Scenario file (TOML, or JSON by extension); default: the built-in paper mission.
+        scenario: Option<PathBuf>,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Assignment solver.
+        #[arg(long, default_value = "exact")]
+        solver: SolverArg,
+    },
+    /// Plan the t = 0 decision → DIR/plan.json and the figures of the plan.
     Plan {
         /// Scenario file (TOML, or JSON by extension); default: the built-in paper mission.
         scenario: Option<PathBuf>,
         /// Output directory.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// Assignment solver.
+        #[arg(long, default_value = "exact")]
+        solver: SolverArg,
+    },
+    /// The objective of every vehicle pattern (paper Fig. 9) as a table on stdout.
+    Assign {
+        /// Scenario file; default: the built-in paper mission.
+        scenario: Option<PathBuf>,
+        /// Assignment solver: exact, or brute (enumerates all M^N assignments; refused when large).
+        #[arg(long, default_value = "exact")]
+        solver: SolverArg,
+    },
+    /// Fly the mission: pop-up threats, replans, strikes, reassignments → sim.json, tracks.csv.
+    Simulate {
+        /// Scenario file; default: the built-in paper mission.
+        scenario: Option<PathBuf>,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Assignment solver.
+        #[arg(long, default_value = "exact")]
+        solver: SolverArg,
     },
     /// Write a random scenario (FORMATS.md structure, TOML; JSON when --out ends in .json).
     Generate {
@@ -80,6 +119,24 @@ enum BenchCommand {
     },
 }
 
+/// The `--solver` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum SolverArg {
+    /// The exact fast solver (branch and bound with min-cost flows).
+    Exact,
+    /// Plain enumeration of all M^N assignments (the reference).
+    Brute,
+}
+
+impl From<SolverArg> for Solver {
+    fn from(s: SolverArg) -> Self {
+        match s {
+            SolverArg::Exact => Solver::Exact,
+            SolverArg::Brute => Solver::Brute,
+        }
+    }
+}
+
 /// A failure, classified for the exit code.
 enum Failure {
     /// Bad input (exit 2).
@@ -111,25 +168,79 @@ pub fn main() -> i32 {
 }
 
 fn run(cli: &Cli) -> Result<(), Failure> {
+    let progress = Progress::new(cli.quiet);
     match &cli.command {
-        Command::Plan { scenario, out } => {
+        Command::Mission { scenario, out, solver } => {
             let s = load(scenario.as_deref())?;
-            let solver = Solver::Exact;
-            let plan = uavcoop::decide::plan_mission(&s, solver).map_err(|e| Failure::Input(e.into()))?;
-            let doc = json::PlanDoc::new(&plan, solver);
-            let files = vec![("plan.json".to_string(), json::to_bytes(&doc))];
-            export::write_all(out, &files).with_context(|| format!("writing {}", out.display()))?;
+            let solver = Solver::from(*solver);
+            progress.stage("planning");
+            let plan = plan_mission(&s, solver).map_err(|e| Failure::Input(e.into()))?;
+            progress.stage("simulating");
+            let sim = simulate(&s, &SimOptions { solver, ..SimOptions::default() }).map_err(|e| Failure::Input(e.into()))?;
+            progress.stage("rendering");
+            let mut files = plan_files(&plan, solver);
+            files.extend(sim_files(&sim));
+            progress.stage("writing");
+            write(out, &files)?;
+            progress.finish();
             if !cli.quiet {
-                println!(
-                    "{}: {} threats, {} triangles, {} graph nodes; {} of {} pairs reachable",
-                    s.name,
-                    s.threats.len(),
-                    plan.planner.triangulation.num_triangles(),
-                    plan.decision.paths.graph.num_nodes(),
-                    plan.decision.paths.paths.iter().filter(|p| p.is_some()).count(),
-                    plan.decision.paths.paths.len()
-                );
-                println!("wrote {}", out.join("plan.json").display());
+                print_plan_summary(&plan);
+                print_sim_summary(&sim);
+                print_written(out, &files);
+            }
+            Ok(())
+        }
+        Command::Plan { scenario, out, solver } => {
+            let s = load(scenario.as_deref())?;
+            let solver = Solver::from(*solver);
+            progress.stage("planning");
+            let plan = plan_mission(&s, solver).map_err(|e| Failure::Input(e.into()))?;
+            progress.stage("rendering");
+            let files = plan_files(&plan, solver);
+            progress.stage("writing");
+            write(out, &files)?;
+            progress.finish();
+            if !cli.quiet {
+                print_plan_summary(&plan);
+                print_written(out, &files);
+            }
+            Ok(())
+        }
+        Command::Assign { scenario, solver } => {
+            let s = load(scenario.as_deref())?;
+            progress.stage("planning paths");
+            let (mut planner, _, _) = uavcoop::plan::plan_paths(&s).map_err(|e| Failure::Input(e.into()))?;
+            let agents: Vec<Agent> =
+                s.uavs.iter().enumerate().map(|(uav, u)| Agent { uav, pose: Pose::new(u.position, u.heading) }).collect();
+            let targets: Vec<usize> = (0..s.targets.len()).collect();
+            progress.stage("assigning");
+            let solver = Solver::from(*solver);
+            let d = planner
+                .decide(&s, &agents, &targets, Targeting::Assign(solver))
+                .map_err(|e| Failure::Input(e.into()))?;
+            let (problem, best) = d.assignment.as_ref().context("an assignment decision has an assignment")?;
+            let rows = match solver {
+                Solver::Exact => assignment::pattern_table(problem),
+                Solver::Brute => assignment::pattern_table_brute(problem, assignment::BRUTE_FORCE_LIMIT),
+            }
+            .map_err(|e| Failure::Input(e.into()))?;
+            progress.finish();
+            print!("{}", table::patterns(&s, &rows, best));
+            Ok(())
+        }
+        Command::Simulate { scenario, out, solver } => {
+            let s = load(scenario.as_deref())?;
+            let solver = Solver::from(*solver);
+            progress.stage("simulating");
+            let sim = simulate(&s, &SimOptions { solver, ..SimOptions::default() }).map_err(|e| Failure::Input(e.into()))?;
+            progress.stage("rendering");
+            let files = sim_files(&sim);
+            progress.stage("writing");
+            write(out, &files)?;
+            progress.finish();
+            if !cli.quiet {
+                print_sim_summary(&sim);
+                print_written(out, &files);
             }
             Ok(())
         }
@@ -158,6 +269,80 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             }
         },
     }
+}
+
+/// The files of a plan: plan.json and the plan's figures.
+fn plan_files(plan: &MissionPlan, solver: Solver) -> Vec<(String, Vec<u8>)> {
+    vec![("plan.json".to_string(), json::to_bytes(&json::PlanDoc::new(plan, solver)))]
+}
+
+/// The files of a simulation: sim.json, tracks.csv and its figure.
+fn sim_files(sim: &SimResult) -> Vec<(String, Vec<u8>)> {
+    vec![
+        ("sim.json".to_string(), export::sim::sim_json(sim)),
+        ("tracks.csv".to_string(), export::csv::tracks_csv(sim)),
+    ]
+}
+
+fn write(out: &Path, files: &[(String, Vec<u8>)]) -> Result<(), Failure> {
+    export::write_all(out, files).with_context(|| format!("writing {}", out.display()))?;
+    Ok(())
+}
+
+fn print_written(out: &Path, files: &[(String, Vec<u8>)]) {
+    let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
+    println!("wrote {}: {}", out.display(), names.join(", "));
+}
+
+fn print_plan_summary(plan: &MissionPlan) {
+    let s = &plan.scenario;
+    let d = &plan.decision;
+    println!(
+        "{}: {} UAVs, {} targets, {} threats; {} triangles, {} graph nodes; {} of {} pairs reachable",
+        s.name,
+        s.uavs.len(),
+        s.targets.len(),
+        s.threats.len(),
+        plan.planner.triangulation.num_triangles(),
+        d.paths.graph.num_nodes(),
+        d.paths.paths.iter().filter(|p| p.is_some()).count(),
+        d.paths.paths.len()
+    );
+    if let Some((_, a)) = &d.assignment {
+        println!("assignment {}  objective {:.6}", table::bracket(s, &d.targets, &a.targets), a.objective);
+        for id in &a.unassigned {
+            println!("  {} reaches no target: left unassigned", s.uavs[d.agents[*id].uav].id);
+        }
+    }
+    let t = &plan.timings;
+    println!(
+        "times (ms): triangulation {:.1}, threat field {:.1}, graph {:.1}, paths {:.1}, assignment {:.1}, trajectories {:.1}, total {:.1}",
+        1e3 * t.triangulation,
+        1e3 * t.threat_field,
+        1e3 * t.graph,
+        1e3 * t.paths,
+        1e3 * t.assignment,
+        1e3 * t.trajectories,
+        1e3 * t.total
+    );
+}
+
+fn print_sim_summary(sim: &SimResult) {
+    let s = &sim.scenario;
+    let m = &sim.summary;
+    let destroyed: Vec<String> = s
+        .targets
+        .iter()
+        .zip(&m.destroyed)
+        .filter_map(|(t, d)| d.map(|d| format!("{} at {:.1} s", t.id, d)))
+        .collect();
+    println!(
+        "simulation: {} events; {}; ended at {:.1} s: {}",
+        sim.events.len(),
+        if destroyed.is_empty() { "no target destroyed".to_string() } else { format!("destroyed {}", destroyed.join(", ")) },
+        m.end_time,
+        m.status.reason()
+    );
 }
 
 /// Load the scenario at `path`, or the built-in paper mission.
