@@ -157,11 +157,11 @@ pub fn main() -> i32 {
     match run(&cli) {
         Ok(()) => 0,
         Err(Failure::Input(e)) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", format!("{e:#}").trim_end());
             2
         }
         Err(Failure::Internal(e)) => {
-            eprintln!("internal error: {e:#}");
+            eprintln!("internal error: {}", format!("{e:#}").trim_end());
             1
         }
     }
