@@ -76,3 +76,157 @@ pub fn plan(threats: usize, uavs: usize, targets: usize, runs: usize, seed: u64)
     println!("  direct-sum field would take {:.1} ms here ({:.1} ns per point-threat term)", 1e3 * direct, 1e9 * per_point / threats.max(1) as f64);
     Ok(())
 }
+
+/// `bench trajectory`: segment constructions per second (one core), the share of each
+/// construction and the length ratio to the Dubins optimum, on the optimal paths of every
+/// UAV–target pair of a scenario.
+pub fn trajectory(s: &uavcoop::scenario::Scenario) -> anyhow::Result<()> {
+    use uavcoop::geom::Pose;
+    use uavcoop::trajectory::{
+        Construction, dubins_shortest, dubins_to_point, segment_to_point, segment_to_pose, waypoint_headings,
+    };
+    let (planner, set, _) = plan_paths(s)?;
+    let tri = &planner.triangulation;
+    let g = &set.graph;
+    // Every pair's segments: (from pose, to pose or point, r_min).
+    let mut to_pose: Vec<(Pose, Pose, f64)> = Vec::new();
+    let mut to_point: Vec<(Pose, Vec2, f64)> = Vec::new();
+    for (i, u) in s.uavs.iter().enumerate() {
+        for (j, t) in s.targets.iter().enumerate() {
+            let Some(p) = set.path(i, j) else { continue };
+            let marks: Vec<(Vec2, [Vec2; 2])> = p
+                .waypoints
+                .iter()
+                .map(|&w| {
+                    let [a, b] = tri.edge(g.midpoint_edge(w));
+                    (g.positions[w as usize], [tri.vertex(a), tri.vertex(b)])
+                })
+                .collect();
+            let wps = waypoint_headings(&marks, t.position);
+            let mut a = Pose::new(u.position, u.heading);
+            for w in &wps {
+                to_pose.push((a, w.pose(), u.min_turn_radius));
+                a = w.pose();
+            }
+            to_point.push((a, t.position, u.min_turn_radius));
+        }
+    }
+    let n = to_pose.len() + to_point.len();
+    // Throughput: every segment built once per round, on this thread only.
+    let rounds = (2_000_000 / n.max(1)).clamp(1, 1000);
+    let clock = Instant::now();
+    let mut acc = 0.0;
+    for _ in 0..rounds {
+        for &(a, b, r) in &to_pose {
+            acc += segment_to_pose(a, b, r).length();
+        }
+        for &(a, b, r) in &to_point {
+            acc += segment_to_point(a, b, r).length();
+        }
+    }
+    std::hint::black_box(acc);
+    let rate = (rounds * n) as f64 / clock.elapsed().as_secs_f64();
+
+    let (mut eq78, mut eq9, mut dub, mut eq6, mut dub_last) = (0usize, 0usize, 0usize, 0usize, 0usize);
+    let mut ratios: Vec<f64> = Vec::with_capacity(n);
+    for &(a, b, r) in &to_pose {
+        let seg = segment_to_pose(a, b, r);
+        match seg.construction {
+            Construction::Eq7 | Construction::Eq8 => eq78 += 1,
+            Construction::Eq9 => eq9 += 1,
+            _ => dub += 1,
+        }
+        let d = dubins_shortest(a, b, r).length();
+        ratios.push(if d > 0.0 { seg.length() / d } else { 1.0 });
+    }
+    let mut last_ratios: Vec<f64> = Vec::with_capacity(to_point.len());
+    for &(a, b, r) in &to_point {
+        let seg = segment_to_point(a, b, r);
+        match seg.construction {
+            Construction::Eq6 => eq6 += 1,
+            _ => dub_last += 1,
+        }
+        let d = dubins_to_point(a, b, r).length();
+        last_ratios.push(if d > 0.0 { seg.length() / d } else { 1.0 });
+    }
+    let pct = |k: usize, of: usize| 100.0 * k as f64 / of.max(1) as f64;
+    let stats = |v: &mut Vec<f64>| -> (f64, f64) {
+        v.sort_by(f64::total_cmp);
+        if v.is_empty() { (1.0, 1.0) } else { (v[v.len() / 2], v[v.len() - 1]) }
+    };
+    let (med, max) = stats(&mut ratios);
+    let (lmed, lmax) = stats(&mut last_ratios);
+    println!(
+        "trajectory: {} ({} threats, {} UAVs, {} targets): {} segments of {} pair paths",
+        s.name,
+        s.threats.len(),
+        s.uavs.len(),
+        s.targets.len(),
+        n,
+        to_point.len()
+    );
+    println!("  constructions per second, one core: {:.2} M", rate / 1e6);
+    println!(
+        "  segments to a waypoint pose ({}): Eq. 7/8 {:.1} %, Eq. 9 {:.1} %, Dubins {:.1} %; length / Dubins optimum median {:.4}, max {:.4}",
+        to_pose.len(),
+        pct(eq78, to_pose.len()),
+        pct(eq9, to_pose.len()),
+        pct(dub, to_pose.len()),
+        med,
+        max
+    );
+    println!(
+        "  last segments ({}): Eq. 6 {:.1} %, Dubins {:.1} %; length / free-heading Dubins optimum median {:.4}, max {:.4}",
+        to_point.len(),
+        pct(eq6, to_point.len()),
+        pct(dub_last, to_point.len()),
+        lmed,
+        lmax
+    );
+    Ok(())
+}
+
+/// `bench assign`: exact against brute force on cost matrices of real plans.
+pub fn assign(threats: usize, sizes: &[(usize, usize)], seed: u64) -> anyhow::Result<()> {
+    use uavcoop::assignment::{BRUTE_FORCE_LIMIT, PairCost, Problem, brute_force_size, pattern_count, pattern_table, solve_brute, solve_exact};
+    for &(n, m) in sizes {
+        let s = scenario(threats, n, m, seed)?;
+        let (_, set, _) = plan_paths(&s)?;
+        let c = &set.costs;
+        let pairs: Vec<Option<PairCost>> =
+            c.mu_threat.iter().zip(&c.mu_length).map(|(t, l)| Some(PairCost { mu_threat: (*t)?, mu_length: (*l)? })).collect();
+        let p = Problem::new(n, m, pairs, s.weights.alpha, s.weights.beta, s.planner.force_over)?;
+        let time = |f: &mut dyn FnMut()| {
+            let mut runs = Vec::new();
+            let total = Instant::now();
+            while runs.len() < 3 || (total.elapsed().as_secs_f64() < 0.5 && runs.len() < 1000) {
+                let c = Instant::now();
+                f();
+                runs.push(c.elapsed().as_secs_f64());
+            }
+            median(runs)
+        };
+        let exact = time(&mut || {
+            std::hint::black_box(solve_exact(&p).expect("solves"));
+        });
+        let size = brute_force_size(&p);
+        let mut line = format!("assign N={n:<4} M={m:<3} exact {:>10.3} ms", 1e3 * exact);
+        if size <= BRUTE_FORCE_LIMIT as u128 && size <= 5_000_000 {
+            let brute = time(&mut || {
+                std::hint::black_box(solve_brute(&p, BRUTE_FORCE_LIMIT).expect("solves"));
+            });
+            let same = solve_brute(&p, BRUTE_FORCE_LIMIT)?.targets == solve_exact(&p)?.targets;
+            line += &format!("   brute ({size} assignments) {:>10.3} ms   brute/exact {:>8.0}x   same: {same}", 1e3 * brute, brute / exact);
+        }
+        let patterns = pattern_count(&p);
+        if patterns <= 20_000 {
+            let clock = Instant::now();
+            let rows = pattern_table(&p)?;
+            line += &format!("   pattern table ({} rows) {:.1} ms", rows.len(), 1e3 * clock.elapsed().as_secs_f64());
+        } else {
+            line += &format!("   pattern table: {patterns} patterns (refused above 20000)");
+        }
+        println!("{line}");
+    }
+    Ok(())
+}

@@ -117,6 +117,21 @@ enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// Trajectory constructions: rate, shares, length ratio to Dubins (default: the paper
+    /// mission; --threats N: a generated scenario with 100 UAVs and 10 targets).
+    Trajectory {
+        #[arg(long)]
+        threats: Option<usize>,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Exact assignment against brute force on real plans' costs, and the pattern table.
+    Assign {
+        #[arg(long, default_value_t = 1000)]
+        threats: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
 }
 
 /// The `--solver` values.
@@ -266,6 +281,17 @@ fn run(cli: &Cli) -> Result<(), Failure> {
         Command::Bench { what } => match *what {
             BenchCommand::Plan { threats, uavs, targets, runs, seed } => {
                 bench::plan(threats, uavs, targets, runs.max(1), seed).map_err(Failure::Internal)
+            }
+            BenchCommand::Trajectory { threats, seed } => {
+                let s = match threats {
+                    Some(n) => bench::scenario(n, 100, 10, seed).map_err(Failure::Internal)?,
+                    None => load(None)?,
+                };
+                bench::trajectory(&s).map_err(Failure::Internal)
+            }
+            BenchCommand::Assign { threats, seed } => {
+                let sizes = [(6, 4), (8, 5), (10, 4), (12, 4), (100, 10), (200, 10), (100, 20), (100, 30), (300, 30), (1000, 10)];
+                bench::assign(threats, &sizes, seed).map_err(Failure::Internal)
             }
         },
     }
