@@ -93,42 +93,52 @@ pub fn keep_out(
     corridor.sort_unstable();
     corridor.dedup();
 
+    // Per piece: the triangles it meets, then its exact length inside each (triangle interiors
+    // are disjoint, so the sums are the lengths inside the unions).
     let mut met: Vec<usize> = Vec::new();
     let mut buf = Vec::new();
+    let mut no_fly_length = 0.0;
+    let mut in_corridor = 0.0;
     for p in traj.pieces() {
+        met.clear();
         if p.curvature == 0.0 || p.length == 0.0 {
-            buf.clear();
-            tri.triangles_crossed(p.start, p.end().position, &mut buf);
-            met.extend_from_slice(&buf);
+            tri.triangles_crossed(p.start, p.end().position, &mut met);
         } else {
             let r = 1.0 / p.curvature.abs();
             let step = if r > ARC_CHORD_SAGITTA { 2.0 * (1.0 - ARC_CHORD_SAGITTA / r).acos() * r } else { p.length };
             let n = ((p.length / step).ceil() as usize).clamp(1, 4096);
             let mut a = p.start;
-            let mut arc_tris: Vec<usize> = Vec::new();
             for k in 1..=n {
                 let b = p.pose_at(p.length * k as f64 / n as f64).position;
                 buf.clear();
                 tri.triangles_crossed(a, b, &mut buf);
-                arc_tris.extend_from_slice(&buf);
+                met.extend_from_slice(&buf);
                 a = b;
             }
-            arc_tris.sort_unstable();
-            arc_tris.dedup();
-            met.extend(arc_tris.iter().flat_map(|&t| tri.neighbours(t)));
-            met.extend_from_slice(&arc_tris);
+            met.sort_unstable();
+            met.dedup();
+            let chords = met.len();
+            for k in 0..chords {
+                let t = met[k];
+                met.extend(tri.neighbours(t));
+            }
+        }
+        met.sort_unstable();
+        met.dedup();
+        for &t in &met {
+            let (nf, inc) = (no_fly[t], corridor.binary_search(&t).is_ok());
+            if nf || inc {
+                let [a, b, c] = tri.triangle_positions(t);
+                let l = p.length_inside_triangle(a, b, c);
+                if nf {
+                    no_fly_length += l;
+                }
+                if inc {
+                    in_corridor += l;
+                }
+            }
         }
     }
-    met.sort_unstable();
-    met.dedup();
-
-    let inside = |t: usize| {
-        let [a, b, c] = tri.triangle_positions(t);
-        traj.length_inside_triangle(a, b, c)
-    };
-    // `+ 0.0`: an empty f64 sum is -0.0.
-    let no_fly_length = met.iter().filter(|&&t| no_fly[t]).map(|&t| inside(t)).sum::<f64>() + 0.0;
-    let in_corridor: f64 = corridor.iter().map(|&t| inside(t)).sum();
     KeepOut { no_fly_length, outside_corridor_length: (traj.length() - in_corridor).max(0.0), corridor }
 }
 
@@ -325,5 +335,48 @@ impl Planner {
             unrouted,
             timings,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::{GenerateParams, generate};
+
+    /// Keep-out lengths equal a fine sampling of the trajectory located in the triangulation.
+    #[test]
+    fn keep_out_matches_sampling() {
+        let (mut seen_no_fly, mut seen_outside) = (false, false);
+        for seed in 0..12 {
+            let mut s = generate(&GenerateParams { uavs: 3, targets: 2, threats: 40, seed, ..GenerateParams::default() }).unwrap();
+            s.planner.no_fly_radius *= 1.1; // more no-fly triangles, for trajectories to cut through
+            let plan = plan_mission(&s, Solver::Exact).unwrap();
+            assert!(!plan.decision.routes.is_empty(), "seed {seed}: no route to check");
+            let tri = &plan.planner.triangulation;
+            let g = &plan.decision.paths.graph;
+            for r in &plan.decision.routes {
+                let step = 0.25;
+                let n = (r.trajectory.length() / step).ceil() as usize;
+                let (mut nf, mut out) = (0.0, 0.0);
+                for k in 0..n {
+                    let ds = r.trajectory.length() / n as f64;
+                    let p = r.trajectory.pose_at((k as f64 + 0.5) * ds).position;
+                    let tris = tri.locate(p);
+                    let tris = tris.triangles();
+                    if tris.iter().any(|&t| g.no_fly[t]) {
+                        nf += ds;
+                    }
+                    if !tris.iter().any(|t| r.keep_out.corridor.binary_search(t).is_ok()) {
+                        out += ds;
+                    }
+                }
+                let tol = 2.0 + 1e-3 * r.trajectory.length();
+                seen_no_fly |= nf > 1.0;
+                seen_outside |= out > 1.0;
+                assert!((nf - r.keep_out.no_fly_length).abs() < tol, "seed {seed}: no-fly {nf} vs {}", r.keep_out.no_fly_length);
+                assert!((out - r.keep_out.outside_corridor_length).abs() < tol, "seed {seed}: outside {out} vs {}", r.keep_out.outside_corridor_length);
+            }
+        }
+        assert!(seen_no_fly && seen_outside, "the cases exercise both lengths: {seen_no_fly} {seen_outside}");
     }
 }
