@@ -24,6 +24,13 @@ pub struct Agent {
     pub pose: Pose,
 }
 
+impl Agent {
+    /// Every UAV of a scenario at its initial pose, in scenario order: the agents of t = 0.
+    pub fn initial(s: &Scenario) -> Vec<Agent> {
+        s.uavs.iter().enumerate().map(|(uav, u)| Agent { uav, pose: Pose::new(u.position, u.heading) }).collect()
+    }
+}
+
 /// How the targets of a decision are chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Targeting<'a> {
@@ -194,12 +201,7 @@ pub struct MissionPlan {
 pub fn plan_mission(s: &Scenario, solver: Solver) -> Result<MissionPlan, DecideError> {
     let clock = Instant::now();
     let mut planner = Planner::for_scenario(s)?;
-    let agents: Vec<Agent> = s
-        .uavs
-        .iter()
-        .enumerate()
-        .map(|(uav, u)| Agent { uav, pose: Pose::new(u.position, u.heading) })
-        .collect();
+    let agents = Agent::initial(s);
     let targets: Vec<usize> = (0..s.targets.len()).collect();
     let decision = planner.decide(s, &agents, &targets, Targeting::Assign(solver))?;
     let t_patterns = Instant::now();

@@ -11,7 +11,6 @@ use std::path::{Path, PathBuf};
 use uavcoop::assignment::{self, Solver};
 use uavcoop::decide::{Agent, MissionPlan, Targeting, plan_mission};
 use uavcoop::export::{self, json};
-use uavcoop::geom::Pose;
 use uavcoop::sim::{SimOptions, SimResult, simulate};
 use uavcoop::scenario::{self, Format, Scenario, ScenarioError};
 
@@ -225,8 +224,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             let s = load(scenario.as_deref())?;
             progress.stage("planning paths");
             let (mut planner, _, _) = uavcoop::plan::plan_paths(&s).map_err(|e| Failure::Input(e.into()))?;
-            let agents: Vec<Agent> =
-                s.uavs.iter().enumerate().map(|(uav, u)| Agent { uav, pose: Pose::new(u.position, u.heading) }).collect();
+            let agents = Agent::initial(&s);
             let targets: Vec<usize> = (0..s.targets.len()).collect();
             progress.stage("assigning");
             let solver = Solver::from(*solver);
