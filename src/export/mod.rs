@@ -7,6 +7,7 @@
 pub mod csv;
 pub mod json;
 pub mod sim;
+pub mod svg;
 
 use std::io::Write;
 use std::path::Path;

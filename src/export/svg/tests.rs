@@ -1,0 +1,1 @@
+//! Unit tests of the figures (integration tests: tests/svg_figures.rs).
