@@ -80,8 +80,9 @@ pub fn fig2_triangulation(p: &MissionPlan, o: &FigureOptions) -> String {
     let n_mid = g.num_midpoints();
     if n_mid <= MAX_MIDPOINTS {
         let mut d = PathData::new();
+        let h = (0.12 * page.spacing(n_mid)).clamp(0.8, 2.6 * page.k);
         for &m in &g.positions[..n_mid] {
-            d.cross(page.px(m), 2.6 * page.k);
+            d.cross(page.px(m), h);
         }
         page.svg.path(&d, "mid", "");
         page.key(Glyph::Midpoint, "eligible midpoint");
@@ -177,8 +178,11 @@ pub fn fig3_graph(p: &MissionPlan, o: &FigureOptions) -> String {
         shades[k].segment(page.px(a), page.px(b));
         drawn += 1;
     }
+    // Dense graphs get thinner edges (the classes' widths are for a few hundred edges).
+    let thin = (0.12 * page.spacing(g.num_midpoints())).min(1.0);
     for (k, d) in shades.iter().enumerate() {
-        page.svg.path(d, &format!("e{k}"), "");
+        let w = (0.6 + 0.5 * k as f64 / (super::EDGE_SHADES - 1).max(1) as f64) * page.k * thin;
+        page.svg.path(d, &format!("e{k}"), &format!("stroke-width=\"{}\"", super::writer::num(w.max(0.15), 2)));
     }
     if !g.edges.is_empty() {
         page.key(Glyph::Line("e0".into(), None), "edge, low weight W");
@@ -190,7 +194,8 @@ pub fn fig3_graph(p: &MissionPlan, o: &FigureOptions) -> String {
         for &m in &mids {
             d.dot(page.px(m));
         }
-        page.svg.path(&d, "node", "");
+        let w = (0.2 * page.spacing(mids.len())).clamp(0.8, 2.6 * page.k);
+        page.svg.path(&d, "node", &format!("stroke-width=\"{}\"", super::writer::num(w, 2)));
         if !mids.is_empty() {
             page.key(Glyph::Node, "midpoint node");
         }

@@ -244,6 +244,23 @@ impl Page {
         self.frame.px(p)
     }
 
+    /// Whether the bounding box of `pts` meets the view (what lies wholly outside is not written).
+    pub fn visible(&self, pts: &[Vec2]) -> bool {
+        let v = self.frame.view;
+        let (mut lo, mut hi) = (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+        for p in pts {
+            lo = Vec2::new(lo.x.min(p.x), lo.y.min(p.y));
+            hi = Vec2::new(hi.x.max(p.x), hi.y.max(p.y));
+        }
+        lo.x <= v.max.x && hi.x >= v.min.x && lo.y <= v.max.y && hi.y >= v.min.y
+    }
+
+    /// Mean page spacing (px) of `n` items spread over the plot: marker sizes shrink with it so
+    /// that dense scenarios stay legible.
+    pub fn spacing(&self, n: usize) -> f64 {
+        (self.frame.size.0 * self.frame.size.1 / n.max(1) as f64).sqrt()
+    }
+
     /// Add a legend entry (drawn by [`Page::finish`]).
     pub fn key(&mut self, g: Glyph, label: impl Into<String>) {
         self.legend.push((g, label.into()));
@@ -300,8 +317,9 @@ impl Page {
             }
             (((x - lo) / span).clamp(0.0, 1.0) * (HEAT_LEVELS - 1) as f64).round() as usize
         };
+        // One path per level; each run of equal cells along a row is one rectangle subpath.
         let (px_w, px_h) = (cw * self.frame.scale, ch * self.frame.scale);
-        self.svg.open_group("opacity=\"0.6\"");
+        let mut paths = vec![PathData::new(); HEAT_LEVELS];
         for r in 0..rows {
             let mut c = 0;
             while c < cols {
@@ -313,10 +331,14 @@ impl Page {
                 if l > 0 {
                     let (x, y) = self.frame.px(Vec2::new(v.min.x + c as f64 * cw, v.max.y - r as f64 * ch));
                     // Slight overlap hides hairline seams between cells.
-                    self.svg.rect(x, y, (e - c) as f64 * px_w + 0.3, px_h + 0.3, &format!("h{l}"));
+                    paths[l].rect(x, y, (e - c) as f64 * px_w + 0.3, px_h + 0.3);
                 }
                 c = e;
             }
+        }
+        self.svg.open_group("opacity=\"0.6\"");
+        for (l, d) in paths.iter().enumerate() {
+            self.svg.path(d, &format!("h{l}"), "");
         }
         self.svg.close_group();
         self.key(Glyph::Heat, "threat cost J (log scale)");
@@ -327,8 +349,10 @@ impl Page {
         let mut d = PathData::new();
         for (t, _) in no_fly.iter().enumerate().filter(|(_, f)| **f) {
             if t < tri.num_triangles() {
-                let pts = tri.triangle_positions(t).map(|p| self.px(p));
-                d.polygon(&pts);
+                let corners = tri.triangle_positions(t);
+                if self.visible(&corners) {
+                    d.polygon(&corners.map(|p| self.px(p)));
+                }
             }
         }
         if !d.is_empty() {
@@ -342,9 +366,13 @@ impl Page {
         let mut d = PathData::new();
         for e in 0..tri.num_edges() {
             let [a, b] = tri.edge(e);
-            d.segment(self.px(tri.vertex(a)), self.px(tri.vertex(b)));
+            let (a, b) = (tri.vertex(a), tri.vertex(b));
+            if self.visible(&[a, b]) {
+                d.segment(self.px(a), self.px(b));
+            }
         }
-        self.svg.path(&d, "tri", "");
+        let w = (0.07 * self.spacing(tri.num_vertices())).clamp(0.15, 0.7 * self.k);
+        self.svg.path(&d, "tri", &format!("stroke-width=\"{}\"", num(w, 2)));
         self.key(Glyph::TriEdge, "Delaunay edge");
     }
 
@@ -353,17 +381,20 @@ impl Page {
         if pts.is_empty() {
             return;
         }
+        let r = (0.16 * self.spacing(pts.len())).clamp(0.6, 3.0 * self.k);
         if pts.len() <= super::MAX_THREAT_CIRCLES {
             for &p in pts {
                 let q = self.px(p);
-                self.svg.circle(q, 3.0 * self.k, "threat");
+                self.svg.circle(q, r, "threat");
             }
         } else {
             let mut d = PathData::new();
             for &p in pts {
-                d.dot(self.px(p));
+                if self.visible(&[p]) {
+                    d.dot(self.px(p));
+                }
             }
-            self.svg.path(&d, "threats", "");
+            self.svg.path(&d, "threats", &format!("stroke-width=\"{}\"", num(2.0 * r, 2)));
         }
         self.key(Glyph::Threat, "threat");
     }

@@ -113,6 +113,16 @@ impl PathData {
         }
     }
 
+    /// An axis-aligned rectangle subpath: `M x y h w v h h -w Z`.
+    pub fn rect(&mut self, x: f64, y: f64, w: f64, h: f64) {
+        self.move_to((x, y));
+        for (c, v) in [('h', w), ('v', h), ('h', -w)] {
+            self.d.push(c);
+            push_num(&mut self.d, v, COORD_DECIMALS);
+        }
+        self.d.push('Z');
+    }
+
     /// A small `×` of half-size `h` (px) centred on `p`.
     pub fn cross(&mut self, (x, y): (f64, f64), h: f64) {
         self.segment((x - h, y - h), (x + h, y + h));
