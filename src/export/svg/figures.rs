@@ -151,14 +151,14 @@ pub fn fig3_graph(p: &MissionPlan, o: &FigureOptions) -> String {
         Some((_, i, j)) => format!("Fig. 3  Weighted graph of midpoints; optimal path {} \u{2192} {}", s.uavs[*i].id, s.targets[*j].id),
         None => "Fig. 3  Weighted graph of midpoints".to_string(),
     };
-    let windowed = g.edges.len() > MAX_GRAPH_EDGES && path.is_some();
     let view = match &path {
-        Some((nodes, _, _)) if windowed => {
+        Some((nodes, _, _)) if g.edges.len() > MAX_GRAPH_EDGES => {
             let pts: Vec<Vec2> = nodes.iter().map(|&n| g.positions[n as usize]).collect();
             window(s.region, &pts)
         }
         _ => s.region,
     };
+    let windowed = view != s.region;
     let mut page = Page::new(s.region, view, o, &title);
     if o.heat_map {
         page.heat_map(&p.planner.field);
@@ -181,8 +181,8 @@ pub fn fig3_graph(p: &MissionPlan, o: &FigureOptions) -> String {
     // Dense graphs get thinner edges (the classes' widths are for a few hundred edges).
     let thin = (0.12 * page.spacing(g.num_midpoints())).min(1.0);
     for (k, d) in shades.iter().enumerate() {
-        let w = (0.6 + 0.5 * k as f64 / (super::EDGE_SHADES - 1).max(1) as f64) * page.k * thin;
-        page.svg.path(d, &format!("e{k}"), &format!("stroke-width=\"{}\"", super::writer::num(w.max(0.15), 2)));
+        let w = (0.7 + 0.6 * k as f64 / (super::EDGE_SHADES - 1).max(1) as f64) * page.k * thin;
+        page.svg.path(d, &format!("e{k}"), &format!("style=\"stroke-width:{}\"", super::writer::num(w.max(0.2), 2)));
     }
     if !g.edges.is_empty() {
         page.key(Glyph::Line("e0".into(), None), "edge, low weight W");
@@ -194,8 +194,8 @@ pub fn fig3_graph(p: &MissionPlan, o: &FigureOptions) -> String {
         for &m in &mids {
             d.dot(page.px(m));
         }
-        let w = (0.2 * page.spacing(mids.len())).clamp(0.8, 2.6 * page.k);
-        page.svg.path(&d, "node", &format!("stroke-width=\"{}\"", super::writer::num(w, 2)));
+        let w = (0.2 * page.spacing(mids.len())).clamp(0.8, 3.4 * page.k);
+        page.svg.path(&d, "node", &format!("style=\"stroke-width:{}\"", super::writer::num(w, 2)));
         if !mids.is_empty() {
             page.key(Glyph::Node, "midpoint node");
         }
@@ -367,13 +367,14 @@ pub fn fig11_replan(sim: &SimResult, o: &FigureOptions) -> String {
             _ => None,
         })
         .collect();
-    let initial: Vec<&Route> = sim.initial.decision.routes.iter().collect();
-    for r in &initial {
-        page.trajectory(&r.trajectory, "init", target_colour(r.target), false);
-    }
+    // Flown tracks underneath, then the initial plan dotted, then the updates solid.
     for track in &sim.tracks {
         let d = track_path(&page, track.iter().map(|t| t.pose.position));
         page.svg.path(&d, "track", "");
+    }
+    let initial: Vec<&Route> = sim.initial.decision.routes.iter().collect();
+    for r in &initial {
+        page.trajectory(&r.trajectory, "init", target_colour(r.target), false);
     }
     let mut updated: Vec<&Route> = Vec::new();
     for (k, (t, routes)) in decisions.iter().enumerate() {

@@ -80,7 +80,7 @@ pub(super) fn style(k: f64) -> String {
     );
     for e in 0..super::EDGE_SHADES {
         // Graph edges, light (low weight) to dark (high weight).
-        let g = 200.0 - 170.0 * e as f64 / (super::EDGE_SHADES - 1).max(1) as f64;
+        let g = 180.0 - 160.0 * e as f64 / (super::EDGE_SHADES - 1).max(1) as f64;
         css.push_str(&format!(
             ".e{e}{{fill:none;stroke:rgb({g:.0},{g:.0},{g:.0});stroke-width:{}}}",
             s(0.6 + 0.5 * e as f64 / (super::EDGE_SHADES - 1).max(1) as f64)
@@ -372,7 +372,7 @@ impl Page {
             }
         }
         let w = (0.07 * self.spacing(tri.num_vertices())).clamp(0.15, 0.7 * self.k);
-        self.svg.path(&d, "tri", &format!("stroke-width=\"{}\"", num(w, 2)));
+        self.svg.path(&d, "tri", &format!("style=\"stroke-width:{}\"", num(w, 2)));
         self.key(Glyph::TriEdge, "Delaunay edge");
     }
 
@@ -381,7 +381,7 @@ impl Page {
         if pts.is_empty() {
             return;
         }
-        let r = (0.16 * self.spacing(pts.len())).clamp(0.6, 3.0 * self.k);
+        let r = (0.1 * self.spacing(pts.len())).clamp(0.45, 3.0 * self.k);
         if pts.len() <= super::MAX_THREAT_CIRCLES {
             for &p in pts {
                 let q = self.px(p);
@@ -394,7 +394,7 @@ impl Page {
                     d.dot(self.px(p));
                 }
             }
-            self.svg.path(&d, "threats", &format!("stroke-width=\"{}\"", num(2.0 * r, 2)));
+            self.svg.path(&d, "threats", &format!("style=\"stroke-width:{}\"", num(2.0 * r, 2)));
         }
         self.key(Glyph::Threat, "threat");
     }
