@@ -10,6 +10,7 @@ use progress::Progress;
 use std::path::{Path, PathBuf};
 use uavcoop::assignment::{self, Solver};
 use uavcoop::decide::{Agent, MissionPlan, Targeting, plan_mission};
+use uavcoop::export::svg::{self, FigureOptions};
 use uavcoop::export::{self, json};
 use uavcoop::sim::{SimOptions, SimResult, simulate};
 use uavcoop::scenario::{self, Format, Scenario, ScenarioError};
@@ -23,6 +24,9 @@ struct Cli {
     /// Print nothing but errors.
     #[arg(long, short, global = true)]
     quiet: bool,
+    /// Draw the threat-cost heat map under the map figures.
+    #[arg(long, global = true)]
+    heat_map: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -183,6 +187,7 @@ pub fn main() -> i32 {
 
 fn run(cli: &Cli) -> Result<(), Failure> {
     let progress = Progress::new(cli.quiet);
+    let figures = FigureOptions { heat_map: cli.heat_map, ..FigureOptions::default() };
     match &cli.command {
         Command::Mission { scenario, out, solver } => {
             let s = load(scenario.as_deref())?;
@@ -192,8 +197,8 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             progress.stage("simulating");
             let sim = simulate(&s, &SimOptions { solver, ..SimOptions::default() }).map_err(|e| Failure::Input(e.into()))?;
             progress.stage("rendering");
-            let mut files = plan_files(&plan, solver);
-            files.extend(sim_files(&sim));
+            let mut files = plan_files(&plan, solver, &figures);
+            files.extend(sim_files(&sim, &figures));
             progress.stage("writing");
             write(out, &files)?;
             progress.finish();
@@ -210,7 +215,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             progress.stage("planning");
             let plan = plan_mission(&s, solver).map_err(|e| Failure::Input(e.into()))?;
             progress.stage("rendering");
-            let files = plan_files(&plan, solver);
+            let files = plan_files(&plan, solver, &figures);
             progress.stage("writing");
             write(out, &files)?;
             progress.finish();
@@ -247,7 +252,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             progress.stage("simulating");
             let sim = simulate(&s, &SimOptions { solver, ..SimOptions::default() }).map_err(|e| Failure::Input(e.into()))?;
             progress.stage("rendering");
-            let files = sim_files(&sim);
+            let files = sim_files(&sim, &figures);
             progress.stage("writing");
             write(out, &files)?;
             progress.finish();
@@ -295,16 +300,25 @@ fn run(cli: &Cli) -> Result<(), Failure> {
     }
 }
 
-/// The files of a plan: plan.json and the plan's figures.
-fn plan_files(plan: &MissionPlan, solver: Solver) -> Vec<(String, Vec<u8>)> {
-    vec![("plan.json".to_string(), json::to_bytes(&json::PlanDoc::new(plan, solver)))]
+/// The files of a plan: plan.json and the plan's figures (paper Figs. 2, 3, 8, 9, 10).
+fn plan_files(plan: &MissionPlan, solver: Solver, o: &FigureOptions) -> Vec<(String, Vec<u8>)> {
+    let fig = |name: &str, svg: String| (name.to_string(), svg.into_bytes());
+    vec![
+        ("plan.json".to_string(), json::to_bytes(&json::PlanDoc::new(plan, solver))),
+        fig("fig2-triangulation.svg", svg::fig2_triangulation(plan, o)),
+        fig("fig3-graph.svg", svg::fig3_graph(plan, o)),
+        fig("fig8-scenario.svg", svg::fig8_scenario(plan, o)),
+        fig("fig9-objective.svg", svg::fig9_objective(plan, o)),
+        fig("fig10-trajectories.svg", svg::fig10_trajectories(plan, o)),
+    ]
 }
 
-/// The files of a simulation: sim.json, tracks.csv and its figure.
-fn sim_files(sim: &SimResult) -> Vec<(String, Vec<u8>)> {
+/// The files of a simulation: sim.json, tracks.csv and the replanning figure (paper Fig. 11).
+fn sim_files(sim: &SimResult, o: &FigureOptions) -> Vec<(String, Vec<u8>)> {
     vec![
         ("sim.json".to_string(), export::sim::sim_json(sim)),
         ("tracks.csv".to_string(), export::csv::tracks_csv(sim)),
+        ("fig11-replan.svg".to_string(), svg::fig11_replan(sim, o).into_bytes()),
     ]
 }
 
