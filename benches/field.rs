@@ -7,7 +7,10 @@
 use divan::Bencher;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use uavcoop::field::{ThreatField, threat_cost_direct};
+use uavcoop::field::{Exceedance, QueryStats, ThreatField, threat_cost_direct};
+use uavcoop::generate::{GenerateParams, generate};
+use uavcoop::graph::{Graph, GraphParams};
+use uavcoop::triangulation::Triangulation;
 use uavcoop::geom::Vec2;
 use uavcoop::scenario::Threat;
 
@@ -16,6 +19,10 @@ const SIDE: f64 = 100_000.0;
 const SIZES: [(usize, usize); 2] = [(10_000, 50_000), (100_000, 500_000)];
 
 fn main() {
+    plan_workload();
+    if std::env::var("FIELD_PLAN_ONLY").is_ok() {
+        return;
+    }
     for &(n, m) in &SIZES {
         let (t, q) = data(n, m);
         let f = ThreatField::new(&t);
@@ -118,4 +125,79 @@ fn direct_1000_points(bencher: Bencher, (n, m): (usize, usize)) {
     let (t, q) = data(n, m);
     let q = &q[..1000];
     bencher.bench_local(|| q.iter().map(|p| threat_cost_direct(divan::black_box(&t), *p)).sum::<f64>());
+}
+
+/// The workload of `uavcoop bench plan --threats 100000`: the generated scenario (300 m mean
+/// spacing), the midpoints of its graph (values to 1e-6) and its triangle centroids (no-fly
+/// decisions), timed on all threads, with per-query statistics.
+fn plan_workload() {
+    let n = std::env::var("FIELD_PLAN_THREATS").ok().and_then(|v| v.parse().ok()).unwrap_or(100_000usize);
+    let side = 300.0 * (n as f64).sqrt();
+    let p = GenerateParams { uavs: 100, targets: 10, threats: n, popups: 0, size: Vec2::new(side, side), ..GenerateParams::default() };
+    let s = generate(&p).expect("scenario");
+    let tri = Triangulation::new(&s.region, &s.threats).expect("triangulation");
+    let params = GraphParams::new(s.weights, &s.planner);
+    let t0 = std::time::Instant::now();
+    let f = ThreatField::new(&s.threats);
+    let build = t0.elapsed();
+    let no_field = ThreatField::new(&[]);
+    let g = Graph::build(&tri, &no_field, &params, &[], &[]);
+    let mids: Vec<Vec2> = g.positions[..g.num_midpoints()].to_vec();
+    let cents: Vec<Vec2> = (0..tri.num_triangles())
+        .map(|t| {
+            let [a, b, c] = tri.triangle_positions(t);
+            Vec2::new((a.x + b.x + c.x) / 3.0, (a.y + b.y + c.y) / 3.0)
+        })
+        .collect();
+    let r2 = params.no_fly_radius * params.no_fly_radius;
+    let threshold = 1.0 / (r2 * r2);
+    let mut best = (f64::INFINITY, f64::INFINITY);
+    let mut vals = vec![0.0; mids.len()];
+    let mut dec = vec![Exceedance::default(); cents.len()];
+    for _ in 0..3 {
+        let t0 = std::time::Instant::now();
+        f.costs(&mids, &mut vals);
+        let a = t0.elapsed().as_secs_f64();
+        let t0 = std::time::Instant::now();
+        f.exceedance_batch(&cents, threshold, &mut dec);
+        let b = t0.elapsed().as_secs_f64();
+        best = (best.0.min(a), best.1.min(b));
+    }
+    let stats = |v: &mut dyn FnMut(Vec2) -> QueryStats, pts: &[Vec2]| {
+        let (mut nodes, mut exp, mut dir, mut fb) = (0usize, 0usize, 0usize, 0usize);
+        let step = (pts.len() / 20_000).max(1);
+        let t0 = std::time::Instant::now();
+        let mut k = 0;
+        for &p in pts.iter().step_by(step) {
+            let s = v(p);
+            nodes += s.nodes_visited;
+            exp += s.expansions;
+            dir += s.direct_terms;
+            fb += s.fallback as usize;
+            k += 1;
+        }
+        let us = t0.elapsed().as_secs_f64() * 1e6 / k as f64;
+        let k = k as f64;
+        format!(
+            "{us:.2} us/query single-threaded (with stats), {:.1} nodes, {:.1} expansions, {:.1} direct terms, {fb} of {k} fallbacks",
+            nodes as f64 / k,
+            exp as f64 / k,
+            dir as f64 / k
+        )
+    };
+    let no_fly = dec.iter().filter(|d| d.exceeds).count();
+    println!("plan workload, {n} threats: build {:.1} ms", build.as_secs_f64() * 1e3);
+    println!(
+        "  {} midpoints, costs: {:.1} ms on {} threads; {}",
+        mids.len(),
+        best.0 * 1e3,
+        rayon::current_num_threads(),
+        stats(&mut |p| f.cost_stats(p).1, &mids)
+    );
+    println!(
+        "  {} centroids ({no_fly} no-fly), exceedance: {:.1} ms; {}",
+        cents.len(),
+        best.1 * 1e3,
+        stats(&mut |p| f.exceedance_stats(p, threshold).1, &cents)
+    );
 }

@@ -6,17 +6,19 @@
 //! - one **start** node per UAV and one **target** node per target, in scenario order.
 //!
 //! Node threat cost `mu_threat = J / J_max` (Eq. 1 normalised over the midpoint nodes); starts and
-//! targets have 0. A triangle whose centroid has `J > 1 / no_fly_radius^4` is **no-fly**.
+//! targets have 0. A triangle whose centroid has `J > 1 / no_fly_radius^4` is **no-fly** (decided
+//! exactly, as the direct sum of Eq. 1 decides it: [`ThreatField::exceedance`]).
 //! Edges: every pair of eligible midpoints of each triangle that is not no-fly; a start or target
 //! to every eligible midpoint of each triangle containing it (no-fly or not); a start and a target
 //! sharing a triangle to each other. Weights are Eq. 2:
 //! `W = alpha (mu_h + mu_t) / 2 + beta len / L_max`, `L_max` the longest edge of the graph.
 //!
-//! Cost: `O(E)` for the structure plus one threat-field evaluation per midpoint and per triangle
-//! centroid (the dominant term at scale, done in parallel by [`ThreatField::costs`]).
+//! Cost: `O(E)` for the structure plus one threat-field evaluation per midpoint and one threshold
+//! decision per triangle centroid (the dominant terms at scale, done in parallel by
+//! [`ThreatField::costs`] and [`ThreatField::exceedance_batch`]).
 //! The adjacency is stored compressed (CSR) for the searches of [`crate::search`].
 
-use crate::field::ThreatField;
+use crate::field::{Exceedance, ThreatField};
 use crate::geom::Vec2;
 use crate::scenario::{PlannerParams, Weights};
 use crate::triangulation::{NONE, Triangulation};
@@ -81,8 +83,10 @@ pub struct Graph {
     pub edge_node: Vec<u32>,
     /// Per triangle: no-fly flag.
     pub no_fly: Vec<bool>,
-    /// Per triangle: `J` at the centroid (empty when no-fly triangles are disabled).
-    pub centroid_j: Vec<f64>,
+    /// Per triangle: the bound of [`crate::field::Exceedance`] for `J` at the centroid against
+    /// `1 / no_fly_radius^4`: an upper bound of the direct sum when the triangle is not no-fly, a
+    /// lower bound above the threshold when it is (empty when no-fly triangles are disabled).
+    pub centroid_bound: Vec<f64>,
     /// Per start: the triangles containing it (empty: outside the region, unreachable).
     pub start_triangles: Vec<Vec<usize>>,
     /// Per target: the triangles containing it.
@@ -144,20 +148,22 @@ impl Graph {
         field_s += clock.elapsed().as_secs_f64();
         let j_max = midpoint_j.iter().copied().fold(0.0, f64::max);
         let n_tri = tri.num_triangles();
-        let (no_fly, centroid_j) = if params.no_fly_radius > 0.0 {
+        let (no_fly, centroid_bound) = if params.no_fly_radius > 0.0 {
             let centroids: Vec<Vec2> = (0..n_tri)
                 .map(|t| {
                     let [a, b, c] = tri.triangle_positions(t);
                     Vec2::new((a.x + b.x + c.x) / 3.0, (a.y + b.y + c.y) / 3.0)
                 })
                 .collect();
-            let mut cj = vec![0.0; n_tri];
-            let clock = std::time::Instant::now();
-            field.costs(&centroids, &mut cj);
-            field_s += clock.elapsed().as_secs_f64();
+            // Only `J > threshold` matters here: a certified decision, exact (that of the direct
+            // sum), and much cheaper than the value to 1e-6.
             let r2 = params.no_fly_radius * params.no_fly_radius;
             let threshold = 1.0 / (r2 * r2);
-            (cj.iter().map(|&j| j > threshold).collect(), cj)
+            let mut decided = vec![Exceedance::default(); n_tri];
+            let clock = std::time::Instant::now();
+            field.exceedance_batch(&centroids, threshold, &mut decided);
+            field_s += clock.elapsed().as_secs_f64();
+            (decided.iter().map(|d| d.exceeds).collect(), decided.iter().map(|d| d.bound).collect())
         } else {
             (vec![false; n_tri], Vec::new())
         };
@@ -231,7 +237,7 @@ impl Graph {
             j_max,
             edge_node,
             no_fly,
-            centroid_j,
+            centroid_bound,
             start_triangles,
             target_triangles,
             edges,

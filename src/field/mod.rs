@@ -2,7 +2,8 @@
 //!
 //! [`threat_cost_direct`] is the definition, summed term by term. [`ThreatField`] gives the same
 //! number to a proven relative error [`FIELD_REL_TOL`] (1e-6) at every point, in about
-//! `O(log n)` work per query after an `O(n log n)` build.
+//! `O(log n)` work per query after an `O(n log n)` build; [`ThreatField::exceedance`] decides
+//! `J(p) > threshold` exactly (as the direct sum decides it), mostly much faster than a value.
 //!
 //! # Method
 //!
@@ -63,6 +64,40 @@
 //! `rel_tol - 4 * 2401 (n + 200) u` and the total, truncation plus rounding, stays within
 //! `rel_tol` (for very large `n` the budget shrinks towards exact summation).
 //!
+//! # Threshold decisions
+//!
+//! [`ThreatField::exceedance`] decides `J(p) > threshold` (no-fly triangles, SPEC §3) without
+//! computing `J` to 1e-6. Let `D` be the floating-point direct sum ([`threat_cost_direct`] over
+//! [`ThreatField::threats`], in that order); the answer is always `D > threshold`, bit for bit.
+//!
+//! *Why this is exact.* Each term `s / (dx^2 + dy^2)^2` of `D` is within `10 u` of its real value
+//! (five roundings, `dx` included), and the sequential sum of `n` non-negative terms adds at most
+//! `(n - 1) u` relative, so `|D - J| <= gamma J` with `gamma = (n + 16) u` (inflated by 0.1 % for
+//! second-order terms; thresholds outside `[1e-280, 1e280]` go straight to direct summation, so
+//! no underflow spoils this). A tree traversal gives, for the real `J`, `|est - J| <= err + rho J`
+//! and `low <= (1 + rho) J` (truncation as above, rounding `rho` as below). Hence
+//! `J in [lo, hi]`, `lo = max(est - err, low) / (1 + rho)`, `hi = (est + err) / (1 - rho)`, and
+//! `D in [lo (1 - gamma), hi (1 + gamma)]` (8 more `u` cover the rounding of these products).
+//! If `lo (1 - gamma) > threshold` then `D > threshold`; if `hi (1 + gamma) <= threshold` then
+//! `D <= threshold`. Only when neither holds is another pass made, and after the last one `D`
+//! itself is summed (`O(n)`).
+//!
+//! *Passes.* The traversal is the one above with an *absolute* budget `eta * threshold` shared
+//! by the same heuristic rule (`KAPPA tau^2` per node), `eta = 1/8, 1e-3, 1e-7`: far from the
+//! threshold the first, very cheap pass decides (at `J << threshold` low orders and big nodes
+//! suffice; at `J >> threshold` the traversal stops as soon as `low` alone decides, usually after
+//! the nearest leaf). Only points with `J` within about `1e-3` of the threshold need the second
+//! pass, within about `1e-7` the third, and within about `2e-7` (rounding of the tree) the direct
+//! sum, which therefore also settles every case where `D` itself lies within rounding of the
+//! threshold: the answer is then `D`'s, whichever side of the threshold the real `J` is.
+//!
+//! *Bounds for increments.* The [`Exceedance::bound`] of a "no" answer is some `U` with
+//! `D <= U <= threshold`. When a threat is appended, the new direct sum is `fl(D + term)` and
+//! rounding is monotone, so `fl(U + term)` (the term computed as [`threat_cost_direct`] does)
+//! bounds it again: a caller can keep "no" answers current with one term per insertion and decide
+//! afresh only when the bound passes the threshold (`sim::live` does). A "yes" stays "yes": `D`
+//! never decreases as threats are added.
+//!
 //! *Special values.* A query exactly on a threat of positive strength gives `+inf`; a threat of
 //! strength 0 adds nothing anywhere (not even on itself, where `0/0` would be NaN); no threats,
 //! or only zero strengths, give 0.
@@ -87,6 +122,38 @@ pub const SIDE_LIST_MAX: usize = 128;
 
 /// Relative rounding bound per threat (see the module docs): `4 * 2401 * 2^-53`.
 const ROUNDING_PER_THREAT: f64 = 4.0 * 2401.0 * f64::EPSILON / 2.0;
+
+/// `u = 2^-53`, the unit roundoff of `f64`.
+const UNIT_ROUNDOFF: f64 = f64::EPSILON / 2.0;
+
+/// Relative rounding bound of [`threat_cost_direct`] over `n` threats: `(n + 16) u`, inflated by
+/// 0.1 % for the second-order terms (module docs, "Threshold decisions").
+fn direct_rounding(n: usize) -> f64 {
+    (n as f64 + 16.0) * UNIT_ROUNDOFF * 1.001
+}
+
+/// Thresholds outside `[THRESHOLD_MIN, THRESHOLD_MAX]` (and NaN) are decided by direct summation:
+/// the rounding analysis assumes normal numbers.
+const THRESHOLD_MIN: f64 = 1e-280;
+/// See [`THRESHOLD_MIN`].
+const THRESHOLD_MAX: f64 = 1e280;
+
+/// Absolute truncation budgets of the successive passes of [`ThreatField::exceedance`], as
+/// fractions of the threshold; undecided after the last, it sums directly.
+const EXCEEDANCE_PASSES: [f64; 3] = [0.125, 1e-3, 1e-7];
+
+/// Inflation of a computed truncation bound for its own rounding (a few dozen `u` at most).
+const ERR_INFLATION: f64 = 1.0 + 1e-10;
+
+/// A certified threshold decision (see [`ThreatField::exceedance`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Exceedance {
+    /// Whether `threat_cost_direct(threats, p) > threshold`.
+    pub exceeds: bool,
+    /// A bound of that direct sum `D` (units of `J`): `threshold < bound <= D` when `exceeds`,
+    /// `D <= bound <= threshold` otherwise (`bound = D` when it was summed directly).
+    pub bound: f64,
+}
 
 /// The truncation budget left once rounding of `n` threats is set aside.
 fn truncation_budget(rel_tol: f64, n: usize) -> f64 {
@@ -222,12 +289,12 @@ impl ThreatField {
             return (side + tree.direct_all(p), stats);
         }
         let eps = truncation_budget(self.rel_tol, self.threats.len());
-        let fast = tree.eval(p, eps, side, Budget::Fast, &mut stats);
+        let fast = tree.eval(p, eps, side, Budget::Fast, f64::INFINITY, &mut stats);
         if fast.err <= eps * fast.low {
             return (side + fast.est, stats);
         }
         stats.fallback = true;
-        let sure = tree.eval(p, eps, side, Budget::Provable, &mut stats);
+        let sure = tree.eval(p, eps, side, Budget::Provable, f64::INFINITY, &mut stats);
         debug_assert!(sure.err <= eps * sure.low);
         (side + sure.est, stats)
     }
@@ -239,19 +306,103 @@ impl ThreatField {
     /// If `points` and `out` differ in length (a caller bug).
     pub fn costs(&self, points: &[Vec2], out: &mut [f64]) {
         assert_eq!(points.len(), out.len(), "costs: points and out differ in length");
+        self.par_map(points, out, |p| self.cost(p));
+    }
+
+    /// Whether `J(p) > threshold` (`p` in m, `threshold` in the units of `J`), decided exactly:
+    /// the answer is always that of `threat_cost_direct(self.threats(), p) > threshold`, the
+    /// floating-point direct sum, whatever the tolerance of the field. See
+    /// [`exceedance`](Self::exceedance) and the module docs ("Threshold decisions").
+    pub fn exceeds(&self, p: Vec2, threshold: f64) -> bool {
+        self.exceedance(p, threshold).exceeds
+    }
+
+    /// [`exceeds`](Self::exceeds) at every point, in parallel; bits independent of the thread
+    /// count.
+    ///
+    /// # Panics
+    /// If `points` and `out` differ in length (a caller bug).
+    pub fn exceeds_batch(&self, points: &[Vec2], threshold: f64, out: &mut [bool]) {
+        assert_eq!(points.len(), out.len(), "exceeds_batch: points and out differ in length");
+        self.par_map(points, out, |p| self.exceeds(p, threshold));
+    }
+
+    /// [`exceedance`](Self::exceedance) at every point, in parallel; bits independent of the
+    /// thread count.
+    ///
+    /// # Panics
+    /// If `points` and `out` differ in length (a caller bug).
+    pub fn exceedance_batch(&self, points: &[Vec2], threshold: f64, out: &mut [Exceedance]) {
+        assert_eq!(points.len(), out.len(), "exceedance_batch: points and out differ in length");
+        self.par_map(points, out, |p| self.exceedance(p, threshold));
+    }
+
+    /// The decision of [`exceeds`](Self::exceeds) with a certified bound of the direct sum
+    /// `D = threat_cost_direct(self.threats(), p)`: `threshold < bound <= D` when it exceeds,
+    /// `D <= bound <= threshold` when not. Allocation-free.
+    pub fn exceedance(&self, p: Vec2, threshold: f64) -> Exceedance {
+        self.exceedance_impl::<false>(p, threshold).0
+    }
+
+    /// [`exceedance`](Self::exceedance) with the traversal's diagnostics (summed over passes).
+    pub fn exceedance_stats(&self, p: Vec2, threshold: f64) -> (Exceedance, QueryStats) {
+        self.exceedance_impl::<true>(p, threshold)
+    }
+
+    fn exceedance_impl<const STATS: bool>(&self, p: Vec2, threshold: f64) -> (Exceedance, QueryStats) {
+        let mut stats = QueryStats::default();
+        let exact = |stats: &mut QueryStats| {
+            stats.direct_terms += self.threats.len();
+            let d = threat_cost_direct(&self.threats, p);
+            Exceedance { exceeds: d > threshold, bound: d }
+        };
+        let n = self.threats.len();
+        let rho = ROUNDING_PER_THREAT * (n as f64 + 200.0);
+        let Some(tree) = &self.tree else {
+            return (exact(&mut stats), stats);
+        };
+        if !p.is_finite() || !(THRESHOLD_MIN..=THRESHOLD_MAX).contains(&threshold) || rho > 1e-3 {
+            stats.fallback = true;
+            return (exact(&mut stats), stats);
+        }
+        // J (real) lies in [lo, hi] => D lies in [lo (1 - slack), hi (1 + slack)].
+        let slack = direct_rounding(n) + 8.0 * UNIT_ROUNDOFF;
+        let side = direct(&self.side_x, &self.side_y, &self.side_s, p);
+        if STATS {
+            stats.direct_terms += self.side_s.len();
+        }
+        let stop = threshold * (1.0 + rho) / (1.0 - slack) * (1.0 + 8.0 * UNIT_ROUNDOFF);
+        for eta in EXCEEDANCE_PASSES {
+            let o = tree.eval(p, eta * threshold, side, Budget::Absolute, stop, &mut stats);
+            let est = side + o.est;
+            let err = o.err * ERR_INFLATION;
+            let lo = if o.complete { (est - err).max(o.low) } else { o.low };
+            let lo = lo / (1.0 + rho) * (1.0 - slack);
+            if lo > threshold {
+                return (Exceedance { exceeds: true, bound: lo }, stats);
+            }
+            if o.complete {
+                let hi = (est + err) / (1.0 - rho) * (1.0 + slack);
+                if hi <= threshold {
+                    return (Exceedance { exceeds: false, bound: hi }, stats);
+                }
+            }
+        }
+        stats.fallback = true;
+        (exact(&mut stats), stats)
+    }
+
+    /// `f` at every point, in parallel; long batches in Morton (Z-curve) order so that
+    /// consecutive queries walk the same nodes (cache locality). Each value still depends on its
+    /// own point only.
+    fn par_map<T: Send + Copy + Default>(&self, points: &[Vec2], out: &mut [T], f: impl Fn(Vec2) -> T + Sync) {
         if points.len() < BATCH_SORT_MIN || self.tree.is_none() {
-            points.par_iter().zip(out.par_iter_mut()).with_min_len(512).for_each(|(p, o)| *o = self.cost(*p));
+            points.par_iter().zip(out.par_iter_mut()).with_min_len(512).for_each(|(p, o)| *o = f(*p));
             return;
         }
-        // Visit the points in Morton (Z-curve) order so that consecutive queries walk the same
-        // nodes (cache locality); each value still depends on its own point only.
         let order = morton_order(points);
-        let mut values = vec![0.0; points.len()];
-        values
-            .par_iter_mut()
-            .zip(order.par_iter())
-            .with_min_len(512)
-            .for_each(|(v, &i)| *v = self.cost(points[i as usize]));
+        let mut values = vec![T::default(); points.len()];
+        values.par_iter_mut().zip(order.par_iter()).with_min_len(512).for_each(|(v, &i)| *v = f(points[i as usize]));
         for (v, &i) in values.iter().zip(&order) {
             out[i as usize] = *v;
         }

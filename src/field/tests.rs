@@ -118,7 +118,7 @@ fn provable_pass_alone_meets_the_bound() {
     let eps = truncation_budget(FIELD_REL_TOL, t.len());
     for _ in 0..200 {
         let p = Vec2::new(rng.random_range(-1000.0..11_000.0), rng.random_range(-1000.0..11_000.0));
-        let o = tree.eval(p, eps, 0.0, Budget::Provable, &mut QueryStats::default());
+        let o = tree.eval(p, eps, 0.0, Budget::Provable, f64::INFINITY, &mut QueryStats::default());
         assert!(o.err <= eps * o.low);
         let exact = threat_cost_direct(&t, p);
         assert!(o.low <= exact * (1.0 + 1e-12));
@@ -269,6 +269,135 @@ proptest! {
         prop_assert_eq!(f.threats(), &t[..]);
         for p in &q {
             assert_close(f.cost(*p), threat_cost_direct(&t, *p), FIELD_REL_TOL, "after inserts");
+        }
+    }
+}
+
+/// Thresholds around the direct value `d`: exactly it, one ulp either side, and relative offsets
+/// from 1e-12 to 0.5 either side.
+fn thresholds_around(d: f64) -> Vec<f64> {
+    let mut v = vec![d, f64::from_bits(d.to_bits() + 1), f64::from_bits(d.to_bits() - 1)];
+    for rel in [1e-12, 1e-9, 1e-7, 1e-6, 1e-4, 1e-2, 0.5] {
+        v.push(d * (1.0 + rel));
+        v.push(d * (1.0 - rel));
+    }
+    v
+}
+
+/// The decision of `exceedance` is that of the direct sum, and its bound is on the right side.
+fn assert_exceedance(f: &ThreatField, p: Vec2, t: f64) {
+    let d = threat_cost_direct(f.threats(), p);
+    let e = f.exceedance(p, t);
+    assert_eq!(e.exceeds, d > t, "p {p:?} threshold {t:e} direct {d:e}: {e:?}");
+    if e.exceeds {
+        assert!(t < e.bound && e.bound <= d, "p {p:?} threshold {t:e} direct {d:e}: {e:?}");
+    } else if !t.is_nan() && !d.is_nan() {
+        assert!(d <= e.bound && e.bound <= t, "p {p:?} threshold {t:e} direct {d:e}: {e:?}");
+    }
+    assert_eq!(f.exceeds(p, t), e.exceeds);
+}
+
+#[test]
+fn exceedance_special_thresholds_and_points() {
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let t = uniform(2000, 1000.0, &mut rng);
+    let f = ThreatField::new(&t);
+    let p = Vec2::new(500.0, 500.0);
+    for th in [0.0, -1.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e-300, 1e300, f64::MIN_POSITIVE] {
+        assert_exceedance(&f, p, th);
+        assert_exceedance(&f, t[3].position, th);
+        assert_exceedance(&f, Vec2::new(f64::NAN, 0.0), th);
+        assert_exceedance(&f, Vec2::new(1e200, -1e200), th);
+    }
+    assert!(f.exceeds(t[3].position, 1e300));
+    assert!(!f.exceeds(t[3].position, f64::INFINITY));
+    let empty = ThreatField::new(&[]);
+    assert!(!empty.exceeds(p, 0.0));
+    assert!(empty.exceeds(p, -1.0));
+}
+
+#[test]
+fn exceedance_bound_survives_an_insertion() {
+    // What `sim::live` relies on: a bound `U >= D` not exceeding the threshold, plus the new
+    // threat's term rounded as the direct sum rounds it, bounds the new direct sum.
+    let mut rng = ChaCha8Rng::seed_from_u64(10);
+    let t = uniform(3000, 3000.0, &mut rng);
+    let mut f = ThreatField::new(&t);
+    let pts: Vec<Vec2> =
+        (0..300).map(|_| Vec2::new(rng.random_range(0.0..3000.0), rng.random_range(0.0..3000.0))).collect();
+    let th = 1.0 / 30f64.powi(4);
+    let mut bounds = vec![Exceedance::default(); pts.len()];
+    f.exceedance_batch(&pts, th, &mut bounds);
+    for _ in 0..20 {
+        let n = Threat { position: Vec2::new(rng.random_range(0.0..3000.0), rng.random_range(0.0..3000.0)), strength: 1.5 };
+        f.insert(n);
+        for (p, b) in pts.iter().zip(bounds.iter_mut()) {
+            if b.exceeds {
+                assert!(f.exceeds(*p, th));
+                continue;
+            }
+            let d2 = n.position.dist2(*p);
+            b.bound += n.strength / (d2 * d2);
+            assert!(threat_cost_direct(f.threats(), *p) <= b.bound);
+            if !(b.bound <= th) {
+                *b = f.exceedance(*p, th);
+            }
+        }
+    }
+}
+
+#[test]
+fn exceedance_batch_matches_single_across_thread_counts() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let t = uniform(3000, 5000.0, &mut rng);
+    let f = ThreatField::new(&t);
+    let pts: Vec<Vec2> =
+        (0..6000).map(|_| Vec2::new(rng.random_range(0.0..5000.0), rng.random_range(0.0..5000.0))).collect();
+    let th = 1.0 / 40f64.powi(4);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        let mut out = vec![Exceedance::default(); pts.len()];
+        let mut flags = vec![false; pts.len()];
+        pool.install(|| {
+            f.exceedance_batch(&pts, th, &mut out);
+            f.exceeds_batch(&pts, th, &mut flags);
+        });
+        (out, flags)
+    };
+    let ((one, f1), (two, f2)) = (run(1), run(2));
+    for (i, p) in pts.iter().enumerate() {
+        let e = f.exceedance(*p, th);
+        assert_eq!((one[i].exceeds, one[i].bound.to_bits()), (e.exceeds, e.bound.to_bits()));
+        assert_eq!((two[i].exceeds, two[i].bound.to_bits()), (e.exceeds, e.bound.to_bits()));
+        assert_eq!((f1[i], f2[i]), (e.exceeds, e.exceeds));
+    }
+    assert!(one.iter().any(|e| e.exceeds) && one.iter().any(|e| !e.exceeds));
+}
+
+proptest! {
+    #![proptest_config(Config {
+        cases: 48,
+        rng_seed: RngSeed::Fixed(0xe8ce),
+        failure_persistence: None,
+        .. Config::default()
+    })]
+
+    #[test]
+    fn exceedance_equals_direct_decision(seed in any::<u64>(), kind in 0u8..4, n in 64usize..1200, extra in 0usize..200) {
+        let (t, q) = scenario(seed, kind, n + extra);
+        let mut f = ThreatField::new(&t[..n]);
+        for x in &t[n..] {
+            f.insert(*x);
+        }
+        for p in &q {
+            let d = threat_cost_direct(&t, *p);
+            if d.is_finite() && d > 0.0 {
+                for th in thresholds_around(d) {
+                    assert_exceedance(&f, *p, th);
+                }
+            } else {
+                assert_exceedance(&f, *p, 1.0);
+            }
         }
     }
 }

@@ -66,6 +66,10 @@ pub(crate) enum Budget {
     Fast,
     /// Provable shares: `(eps * J_low - E) * S_node / S_unvisited`; the final check always holds.
     Provable,
+    /// Heuristic shares `KAPPA * tau^2` of a fixed absolute budget (the `eps` argument, in the
+    /// units of `J`): for threshold decisions, where the error only has to be small against the
+    /// threshold. Nothing is certified but `|est - J| <= err` and `low <= J` (as always).
+    Absolute,
 }
 
 /// Heuristic share of the fast pass, per unit `tau^2` (tuned, not part of the proof).
@@ -76,6 +80,9 @@ pub(crate) struct Outcome {
     pub est: f64,
     pub err: f64,
     pub low: f64,
+    /// Whether every node was summed (false: stopped early on `low > stop_above`; then only
+    /// `low` is meaningful).
+    pub complete: bool,
 }
 
 #[derive(Clone)]
@@ -156,13 +163,15 @@ impl Tree {
     }
 
     /// One certified traversal. `low0` is a certified lower bound of the part of `J(p)` not in
-    /// the tree (the side list), used to size the budget.
+    /// the tree (the side list), used to size the budget. The traversal stops early, with an
+    /// incomplete `est` and `err` but a valid `low`, as soon as `low > stop_above`.
     pub(crate) fn eval(
         &self,
         p: Vec2,
         eps: f64,
         low0: f64,
         budget: Budget,
+        stop_above: f64,
         stats: &mut QueryStats,
     ) -> Outcome {
         let mut est = 0.0;
@@ -171,6 +180,7 @@ impl Tree {
         let mut unvisited = self.nodes[0].strength;
         let mut stack = [0u32; STACK];
         let mut sp = 1usize;
+        let mut complete = true;
         while sp > 0 {
             sp -= 1;
             let i = stack[sp] as usize;
@@ -190,6 +200,7 @@ impl Tree {
                 let sr4 = node.strength * inv_r4;
                 let b = match budget {
                     Budget::Fast => eps * low * KAPPA * tau * tau,
+                    Budget::Absolute => eps * KAPPA * tau * tau,
                     Budget::Provable => {
                         let share = if unvisited > 0.0 { (node.strength / unvisited).min(1.0) } else { 1.0 };
                         (eps * low - err).max(0.0) * share
@@ -207,6 +218,10 @@ impl Tree {
                         low += lower_interval.max(v - e);
                         unvisited -= node.strength;
                         stats.expansions += 1;
+                        if low > stop_above {
+                            complete = sp == 0;
+                            break;
+                        }
                         continue;
                     }
                 }
@@ -218,6 +233,10 @@ impl Tree {
                 low += v;
                 unvisited -= node.strength;
                 stats.direct_terms += count;
+                if low > stop_above {
+                    complete = sp == 0;
+                    break;
+                }
                 continue;
             }
             // Open: push the farther child first so that the nearer one is popped next.
@@ -230,7 +249,7 @@ impl Tree {
             stack[sp + 1] = near as u32;
             sp += 2;
         }
-        Outcome { est, err, low }
+        Outcome { est, err, low, complete }
     }
 
     /// The order-`q` expansion of node `i` at `u = p - c`: `|u|^-4 sum_{n,m<=q} a_n conj(a_m) M~_nm`

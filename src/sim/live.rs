@@ -2,13 +2,17 @@
 //! rebuilding the waypoint graph (SPEC §6 replan, SPEC §3 graph).
 //!
 //! [`LiveGraph`] keeps, per triangulation edge, its two vertices as last seen, its eligibility and
-//! the threat cost `J` at its midpoint; per triangle its vertices, `J` at its centroid, its no-fly
-//! flag and the longest midpoint–midpoint edge inside it. When a threat is inserted
+//! the threat cost `J` at its midpoint; per triangle its vertices, its no-fly flag with the bound
+//! of [`crate::field::Exceedance`] at its centroid, and the longest midpoint–midpoint edge inside
+//! it. When a threat is inserted
 //! ([`LiveGraph::update`]):
 //! - an edge whose vertex pair is unchanged keeps its midpoint, so its new `J` is the old one plus
 //!   the new threat's `s / d⁴` (Eq. 1 is a sum); only the edges of the insertion's cavity (new or
 //!   flipped edges, which spade appends or rewrites in place) are evaluated afresh;
-//! - triangles likewise (centroid `J` and no-fly flag).
+//! - triangles likewise, with the exact no-fly decision kept exact: a no-fly triangle stays no-fly
+//!   (the direct sum of Eq. 1 only grows), and one that is not keeps an upper bound `U` of the
+//!   direct sum at its centroid, so `U + s / d⁴` (rounded as the direct sum rounds) still bounds
+//!   it; only when that exceeds the threshold is the centroid decided afresh.
 //!
 //! A replan ([`LiveGraph::replan`]) never materialises the graph. The SPEC §3 graph is implicit
 //! in the triangulation: the neighbours of midpoint node `e` are the other eligible edges of the
@@ -26,7 +30,8 @@
 //! `Graph::build` would make from the same triangulation; midpoint costs differ from a fresh
 //! evaluation only by the order of the floating-point sum (and by the threat field's own
 //! certified 1e-6 approximation), so routes equal a from-scratch decision unless two paths' weights
-//! are within that tolerance (SPEC §2 allows this). Ties between exactly equal paths may be broken
+//! are within that tolerance (SPEC §2 allows this). No-fly flags are exactly those of a fresh
+//! build (both are the direct sum's decision, see [`ThreatField::exceedance`]). Ties between exactly equal paths may be broken
 //! differently (A* from the start against Dijkstra from the target).
 //!
 //! **Cost** per event, `n` threats, `E ≈ 3n` edges, `T ≈ 2n` triangles, `N` UAVs: `O(E + T)`
@@ -42,7 +47,7 @@
 //! are fewer targets than UAVs, as `Planner::paths` does.
 
 use crate::decide::{Agent, Route, build_route};
-use crate::field::ThreatField;
+use crate::field::{Exceedance, ThreatField};
 use crate::geom::Vec2;
 use crate::graph::{Graph, GraphParams};
 use crate::scenario::{Scenario, Threat};
@@ -60,7 +65,9 @@ pub struct LiveGraph {
     edge_mid: Vec<Vec2>,
     edge_j: Vec<f64>,
     tri_verts: Vec<[u32; 3]>,
-    tri_j: Vec<f64>,
+    /// Per triangle, when not no-fly: an upper bound (<= threshold) of the direct sum of Eq. 1
+    /// at its centroid (see [`crate::field::Exceedance`]); unused otherwise.
+    tri_bound: Vec<f64>,
     tri_no_fly: Vec<bool>,
     /// Longest midpoint–midpoint edge inside each triangle (m; 0 if fewer than two eligible).
     tri_pair_max: Vec<f64>,
@@ -100,7 +107,11 @@ impl LiveGraph {
             edge_mid: vec![Vec2::ZERO; n_e],
             edge_j: vec![0.0; n_e],
             tri_verts: (0..tri.num_triangles()).map(|t| tri.triangle(t).map(|v| v as u32)).collect(),
-            tri_j: if params.no_fly_radius > 0.0 { g.centroid_j.clone() } else { vec![0.0; tri.num_triangles()] },
+            tri_bound: if params.no_fly_radius > 0.0 {
+                g.centroid_bound.clone()
+            } else {
+                vec![0.0; tri.num_triangles()]
+            },
             tri_no_fly: g.no_fly.clone(),
             tri_pair_max: vec![0.0; tri.num_triangles()],
         };
@@ -174,36 +185,40 @@ impl LiveGraph {
         let n_t = tri.num_triangles();
         let old_t = self.tri_verts.len();
         self.tri_verts.resize(n_t, [u32::MAX; 3]);
-        self.tri_j.resize(n_t, 0.0);
+        self.tri_bound.resize(n_t, 0.0);
         self.tri_no_fly.resize(n_t, false);
         self.tri_pair_max.resize(n_t, 0.0);
         let no_fly = self.params.no_fly_radius > 0.0;
         let threshold = no_fly_threshold(&self.params);
-        let mut fresh_t: Vec<usize> = Vec::new();
+        let mut decide: Vec<usize> = Vec::new();
         for t in 0..n_t {
             let verts = tri.triangle(t).map(|v| v as u32);
             if t < old_t && verts == self.tri_verts[t] {
-                if no_fly {
-                    self.tri_j[t] += add(centroid(tri, t));
-                    self.tri_no_fly[t] = self.tri_j[t] > threshold;
+                // A no-fly triangle stays no-fly; otherwise the bound grows by the same term
+                // (same rounding) as the direct sum, and is decided again only if it passes.
+                if no_fly && !self.tri_no_fly[t] && threat.strength > 0.0 {
+                    self.tri_bound[t] += add(centroid(tri, t));
+                    if !(self.tri_bound[t] <= threshold) {
+                        decide.push(t);
+                    }
                 }
             } else {
                 self.tri_verts[t] = verts;
                 self.tri_pair_max[t] = self.pair_max(tri, t);
                 if no_fly {
-                    fresh_t.push(t);
+                    decide.push(t);
                 } else {
                     self.tri_no_fly[t] = false;
                 }
             }
         }
         if no_fly {
-            let points: Vec<Vec2> = fresh_t.iter().map(|&t| centroid(tri, t)).collect();
-            let mut js = vec![0.0; points.len()];
-            field.costs(&points, &mut js);
-            for (&t, &j) in fresh_t.iter().zip(&js) {
-                self.tri_j[t] = j;
-                self.tri_no_fly[t] = j > threshold;
+            let points: Vec<Vec2> = decide.iter().map(|&t| centroid(tri, t)).collect();
+            let mut decided = vec![Exceedance::default(); points.len()];
+            field.exceedance_batch(&points, threshold, &mut decided);
+            for (&t, d) in decide.iter().zip(&decided) {
+                self.tri_bound[t] = d.bound;
+                self.tri_no_fly[t] = d.exceeds;
             }
         }
     }
