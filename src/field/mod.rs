@@ -36,6 +36,17 @@
 //! weights `s_k >= 0`: `|J_node - expansion| <= S r^-4 e_q(tau)`. Besides, every term is at least
 //! `s_k / (r + R)^4`, so `J_node >= S / (r + R)^4` and `J_node >= expansion - S r^-4 e_q`.
 //!
+//! *Tighter: effective strengths.* The bound above puts every threat on the rim `|delta| = R`.
+//! The per-threat bound holds with `x_k = |t_k| = rho_k / r` (`rho_k = |delta_k|`) in place of
+//! `tau`: `e_q(x) = 2 T_q(x) A_q(x) + T_q(x)^2` with `A_q(x) = sum_{n<=q} (n + 1) x^n`, a power
+//! series with non-negative coefficients whose lowest power is `x^(q+1)`. So `e_q(x) / x^(q+1)`
+//! is non-decreasing and `e_q(x_k) <= (x_k / tau)^(q+1) e_q(tau) = (rho_k / R)^(q+1) e_q(tau)`.
+//! Summing: `|J_node - expansion| <= W_q r^-4 e_q(tau)` with
+//! `W_q = sum_k s_k (rho_k / R)^(q+1) <= S`, stored per node and order (computed upwards by a
+//! factor `1 + 1e-9` for its own rounding, capped at `S`). For threats spread over a node `W_q`
+//! is a few percent of `S` (it cannot be below the strength of the farthest threat); this
+//! removed a third of the direct terms of the `bench plan` workload.
+//!
 //! # Error bound of a query
 //!
 //! A query walks the tree from the root, nearer child first (the nearest threats dominate
@@ -55,6 +66,10 @@
 //!
 //! Threats added by [`ThreatField::insert`] wait in a side list summed exactly (and counted in
 //! `L` from the start) until it holds [`SIDE_LIST_MAX`] threats, when the tree is rebuilt.
+//!
+//! Direct sums add terms in pairs with one division, `a / x + b / y = (a y + b x) / (x y)`
+//! (five roundings per pair of non-negative terms, inside the rounding allowance below; extreme
+//! distances, where `x y` is not a normal number, sum term by term).
 //!
 //! *Rounding.* All terms are non-negative, so a floating-point sum of `n` of them has relative
 //! error at most `n u` (`u = 2^-53`). A node's moments carry absolute errors at most

@@ -401,3 +401,16 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn paired_direct_sums_survive_extreme_distances() {
+    let t: Vec<Threat> = (0..100).map(|i| th((i % 10) as f64, (i / 10) as f64, 1.0 + (i % 3) as f64)).collect();
+    let f = ThreatField::new(&t);
+    let (xs, ys, ss): (Vec<f64>, Vec<f64>, Vec<f64>) =
+        (t.iter().map(|t| t.position.x).collect(), t.iter().map(|t| t.position.y).collect(), t.iter().map(|t| t.strength).collect());
+    for p in [Vec2::new(3.0 + 1e-80, 4.0), Vec2::new(3.0, 4.0), Vec2::new(1e80, 0.0), Vec2::new(1e70, 1e70), Vec2::new(4.5, 4.5)] {
+        let exact = threat_cost_direct(&t, p);
+        assert_close(tree::direct(&xs, &ys, &ss, p), exact, 1e-13, "paired direct");
+        assert_close(f.cost(p), exact, FIELD_REL_TOL, "extreme");
+    }
+}

@@ -39,6 +39,9 @@ struct Node {
     scale: f64,
     /// `S`: total strength of the node.
     strength: f64,
+    /// `W_q = sum_k s_k (|w_k - c| / R)^(q+1)` for `q = 0..=ORDER` (inflated for rounding): the
+    /// effective strength of the order-`q` truncation bound (module docs of [`crate::field`]).
+    weight: [f64; ORDER + 1],
     /// Threat range `start..end` in tree order.
     start: u32,
     end: u32,
@@ -108,6 +111,7 @@ impl Tree {
         let xs: Vec<f64> = pts.iter().map(|t| t.position.x).collect();
         let ys: Vec<f64> = pts.iter().map(|t| t.position.y).collect();
         let ss: Vec<f64> = pts.iter().map(|t| t.strength).collect();
+        nodes.par_iter_mut().for_each(|node| node_weights(node, &xs, &ys, &ss));
         let mut moments = vec![0.0; nodes.len() * 2 * NCOEF];
         moments.par_chunks_mut(2 * NCOEF).zip(nodes.par_iter()).for_each(|(block, node)| {
             node_moments(node, &xs, &ys, &ss, block);
@@ -131,6 +135,17 @@ impl Tree {
                     return Err(format!("node {i}: threat {k} at {d} outside radius {}", node.radius));
                 }
                 s += self.ss[k];
+            }
+            for q in 0..=ORDER {
+                let w: f64 = (a..b)
+                    .map(|k| {
+                        let d = ((self.xs[k] - node.cx).powi(2) + (self.ys[k] - node.cy).powi(2)).sqrt();
+                        self.ss[k] * (d / node.radius).powi(q as i32 + 1)
+                    })
+                    .sum();
+                if !(node.radius == 0.0 || w <= node.weight[q] * (1.0 + 1e-12)) || node.weight[q] > node.strength {
+                    return Err(format!("node {i}: W_{q} = {} but the sum is {w}", node.weight[q]));
+                }
             }
             if (s - node.strength).abs() > 1e-12 * s {
                 return Err(format!("node {i}: strength {} != sum {s}", node.strength));
@@ -197,7 +212,6 @@ impl Tree {
                 let r = r2.sqrt();
                 let tau = rr / r;
                 let inv_r4 = 1.0 / (r2 * r2);
-                let sr4 = node.strength * inv_r4;
                 let b = match budget {
                     Budget::Fast => eps * low * KAPPA * tau * tau,
                     Budget::Absolute => eps * KAPPA * tau * tau,
@@ -206,7 +220,7 @@ impl Tree {
                         (eps * low - err).max(0.0) * share
                     }
                 };
-                if let Some((q, e)) = choose_order(tau, sr4, b) {
+                if let Some((q, e)) = choose_order(tau, &node.weight, inv_r4, b) {
                     let ncoef = (q + 1) * (q + 2) / 2;
                     // Otherwise the direct sum below is cheaper (and exact).
                     cheap_direct = count <= COEF_COST * ncoef;
@@ -298,22 +312,22 @@ fn dist2(node: &Node, p: Vec2) -> f64 {
     dx * dx + dy * dy
 }
 
-/// Smallest order `q <= ORDER` whose truncation bound `S r^-4 e_q(tau)` is at most `budget`,
-/// with that bound. `e_q(tau) = T_q (2 / (1 - tau)^2 - T_q)`,
+/// Smallest order `q <= ORDER` whose truncation bound `W_q r^-4 h_q(tau)` is at most `budget`,
+/// with that bound. `h_q(tau) = T_q (2 / (1 - tau)^2 - T_q)`,
 /// `T_q = tau^(q+1) ((q + 2) - (q + 1) tau) / (1 - tau)^2`.
 #[inline]
-fn choose_order(tau: f64, sr4: f64, budget: f64) -> Option<(usize, f64)> {
+fn choose_order(tau: f64, weight: &[f64; ORDER + 1], inv_r4: f64, budget: f64) -> Option<(usize, f64)> {
     let om = 1.0 - tau;
     let inv_om2 = 1.0 / (om * om);
     // Most rejected nodes fail even at the highest order: test it first.
     let top = tau.powi(ORDER as i32 + 1) * ((ORDER + 2) as f64 - (ORDER + 1) as f64 * tau) * inv_om2;
-    if sr4 * top * (2.0 * inv_om2 - top) > budget {
+    if weight[ORDER] * inv_r4 * top * (2.0 * inv_om2 - top) > budget {
         return None;
     }
     let mut tp = tau; // tau^(q+1)
-    for q in 0..=ORDER {
+    for (q, &w) in weight.iter().enumerate() {
         let t = tp * ((q + 2) as f64 - (q + 1) as f64 * tau) * inv_om2;
-        let e = sr4 * t * (2.0 * inv_om2 - t);
+        let e = w * inv_r4 * t * (2.0 * inv_om2 - t);
         if e <= budget {
             return Some((q, e));
         }
@@ -323,8 +337,52 @@ fn choose_order(tau: f64, sr4: f64, budget: f64) -> Option<(usize, f64)> {
 }
 
 /// Eq. 1 over a slice of threats in structure-of-arrays form. A threat exactly at `p` gives `+inf`.
+///
+/// Terms are added in pairs with one division, `a / x + b / y = (a y + b x) / (x y)` (the
+/// division is the bottleneck): five roundings per pair of non-negative terms, well inside the
+/// per-threat rounding allowance of the module docs. When a product `x y` is not a normal number
+/// (a threat at or extremely near `p`, or absurdly far), the slice is summed plainly instead.
 #[inline]
 pub(crate) fn direct(xs: &[f64], ys: &[f64], ss: &[f64], p: Vec2) -> f64 {
+    let n = xs.len().min(ys.len()).min(ss.len());
+    let (xs, ys, ss) = (&xs[..n], &ys[..n], &ss[..n]);
+    let d4 = |k: usize| {
+        let dx = p.x - xs[k];
+        let dy = p.y - ys[k];
+        let d2 = dx * dx + dy * dy;
+        d2 * d2
+    };
+    let mut acc = [0.0f64; 4];
+    let mut lo = f64::INFINITY;
+    let mut hi = 0.0f64;
+    let chunks = n / 8;
+    for c in 0..chunks {
+        for l in 0..4 {
+            let (i, j) = (8 * c + l, 8 * c + 4 + l);
+            let (x, y) = (d4(i), d4(j));
+            let xy = x * y;
+            lo = lo.min(xy);
+            hi = hi.max(xy);
+            acc[l] += (ss[i] * y + ss[j] * x) / xy;
+        }
+    }
+    if !(lo >= PAIR_MIN && hi <= PAIR_MAX) && chunks > 0 {
+        return direct_plain(xs, ys, ss, p);
+    }
+    let mut tail = 0.0;
+    for k in 8 * chunks..n {
+        tail += ss[k] / d4(k);
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// Products of two `d^4` outside `[PAIR_MIN, PAIR_MAX]` make [`direct`] sum term by term.
+const PAIR_MIN: f64 = 1e-290;
+/// See [`PAIR_MIN`].
+const PAIR_MAX: f64 = 1e290;
+
+/// [`direct`] one division per term (for extreme distances).
+fn direct_plain(xs: &[f64], ys: &[f64], ss: &[f64], p: Vec2) -> f64 {
     let mut acc = [0.0f64; 4];
     let n = xs.len().min(ys.len()).min(ss.len());
     let chunks = n / 4;
@@ -374,6 +432,7 @@ fn split(pts: &mut [Threat], start: usize, nodes: &mut Vec<Node>) {
         radius,
         scale: if radius > 0.0 { radius } else { 1.0 },
         strength,
+        weight: [0.0; ORDER + 1],
         start: start as u32,
         end: (start + pts.len()) as u32,
         right: 0,
@@ -392,6 +451,32 @@ fn split(pts: &mut [Threat], start: usize, nodes: &mut Vec<Node>) {
     let right = nodes.len() as u32;
     nodes[me].right = right;
     split(hi, start + mid, nodes);
+}
+
+/// Relative inflation of the computed `W_q` so that it bounds the real sum: each of its at most
+/// `n` terms carries at most `ORDER + 8` roundings and the sum `n`, so `1e-9` covers `n < 10^6`
+/// per node with a wide margin (a tree of more threats than that only loses the gain: the
+/// weights are capped at `S`, the bound without them).
+const WEIGHT_INFLATION: f64 = 1.0 + 1e-9;
+
+/// `W_q` of one node (see [`Node::weight`]), capped at the strength `S` (`W_q <= S` holds exactly).
+fn node_weights(node: &mut Node, xs: &[f64], ys: &[f64], ss: &[f64]) {
+    let mut w = [0.0f64; ORDER + 1];
+    if node.radius > 0.0 {
+        for k in node.start as usize..node.end as usize {
+            let (dx, dy) = (xs[k] - node.cx, ys[k] - node.cy);
+            let x = (dx * dx + dy * dy).sqrt() / node.radius;
+            let mut pw = ss[k] * x;
+            for wq in w.iter_mut() {
+                *wq += pw;
+                pw *= x;
+            }
+        }
+    }
+    for wq in w.iter_mut() {
+        *wq = (*wq * WEIGHT_INFLATION).min(node.strength);
+    }
+    node.weight = w;
 }
 
 /// Scaled moments of one node, summed directly over its threats.
