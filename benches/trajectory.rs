@@ -158,9 +158,20 @@ fn layouts(n: usize, seed: u64) -> Vec<Route> {
     routes
 }
 
-#[derive(PartialEq, PartialOrd, Clone, Copy)]
+/// An f64 ordered by `total_cmp` (for the Dijkstra heap of the emulated planner).
+#[derive(Clone, Copy)]
 struct Ord64(f64);
+impl PartialEq for Ord64 {
+    fn eq(&self, o: &Self) -> bool {
+        self.cmp(o) == std::cmp::Ordering::Equal
+    }
+}
 impl Eq for Ord64 {}
+impl PartialOrd for Ord64 {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
 impl Ord for Ord64 {
     fn cmp(&self, o: &Self) -> std::cmp::Ordering {
         self.0.total_cmp(&o.0)
