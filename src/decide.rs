@@ -93,21 +93,24 @@ pub fn keep_out(
     corridor.sort_unstable();
     corridor.dedup();
 
-    let mut met: Vec<usize> = Vec::new();
+    // Per piece, the triangles it meets (a superset of those it has length in): `(triangle,
+    // piece)` pairs, so that each triangle's inside length sums only the pieces meeting it
+    // (a piece outside a triangle has length exactly 0 in it) instead of every piece.
+    let mut met: Vec<(usize, usize)> = Vec::new();
     let mut buf = Vec::new();
-    for p in traj.pieces() {
+    for (k, p) in traj.pieces().iter().enumerate() {
         if p.curvature == 0.0 || p.length == 0.0 {
             buf.clear();
             tri.triangles_crossed(p.start, p.end().position, &mut buf);
-            met.extend_from_slice(&buf);
+            met.extend(buf.iter().map(|&t| (t, k)));
         } else {
             let r = 1.0 / p.curvature.abs();
             let step = if r > ARC_CHORD_SAGITTA { 2.0 * (1.0 - ARC_CHORD_SAGITTA / r).acos() * r } else { p.length };
             let n = ((p.length / step).ceil() as usize).clamp(1, 4096);
             let mut a = p.start;
             let mut arc_tris: Vec<usize> = Vec::new();
-            for k in 1..=n {
-                let b = p.pose_at(p.length * k as f64 / n as f64).position;
+            for i in 1..=n {
+                let b = p.pose_at(p.length * i as f64 / n as f64).position;
                 buf.clear();
                 tri.triangles_crossed(a, b, &mut buf);
                 arc_tris.extend_from_slice(&buf);
@@ -115,19 +118,26 @@ pub fn keep_out(
             }
             arc_tris.sort_unstable();
             arc_tris.dedup();
-            met.extend(arc_tris.iter().flat_map(|&t| tri.neighbours(t)));
-            met.extend_from_slice(&arc_tris);
+            met.extend(arc_tris.iter().flat_map(|&t| tri.neighbours(t)).map(|t| (t, k)));
+            met.extend(arc_tris.iter().map(|&t| (t, k)));
         }
     }
     met.sort_unstable();
     met.dedup();
 
+    let pieces = traj.pieces();
+    // Pieces in order, as `Trajectory::length_inside_triangle` sums them (`+ 0.0`: an empty f64
+    // sum is -0.0).
     let inside = |t: usize| {
         let [a, b, c] = tri.triangle_positions(t);
-        traj.length_inside_triangle(a, b, c)
+        let lo = met.partition_point(|&(u, _)| u < t);
+        let hi = met.partition_point(|&(u, _)| u <= t);
+        met[lo..hi].iter().map(|&(_, k)| pieces[k].length_inside_triangle(a, b, c)).sum::<f64>() + 0.0
     };
+    let mut met_tris: Vec<usize> = met.iter().map(|&(t, _)| t).collect();
+    met_tris.dedup();
     // `+ 0.0`: an empty f64 sum is -0.0.
-    let no_fly_length = met.iter().filter(|&&t| no_fly[t]).map(|&t| inside(t)).sum::<f64>() + 0.0;
+    let no_fly_length = met_tris.iter().filter(|&&t| no_fly[t]).map(|&t| inside(t)).sum::<f64>() + 0.0;
     let in_corridor: f64 = corridor.iter().map(|&t| inside(t)).sum();
     KeepOut { no_fly_length, outside_corridor_length: (traj.length() - in_corridor).max(0.0), corridor }
 }
