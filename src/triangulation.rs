@@ -42,9 +42,28 @@ pub struct Triangulation {
     dt: Dt,
     /// Per vertex index: whether at least one threat sits there (false: a pure region corner).
     is_threat: Vec<bool>,
-    /// Snapshot of the topology, rebuilt after every change (`O(n)`): per triangle its vertices
-    /// (counter-clockwise) and its edges; per edge its vertices and the triangles beside it.
+    /// Snapshot of the topology, built with the triangulation and patched after every insertion
+    /// (see [`Triangulation::insert_threat`]): per triangle its vertices (counter-clockwise) and
+    /// its edges; per edge its vertices and the triangles beside it.
     topo: Topology,
+    /// What the last insertion rewrote or created.
+    changed: Changed,
+}
+
+/// The triangles and edges the last [`Triangulation::insert_threat`] rewrote or created (every
+/// other entry is as before), or `All` when it rebuilt the snapshot.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Changed {
+    /// Only these triangle and edge indices (each sorted, deduplicated) may differ from before;
+    /// indices at or beyond the previous counts are all listed.
+    Some {
+        /// Triangle indices.
+        triangles: Vec<u32>,
+        /// Edge indices.
+        edges: Vec<u32>,
+    },
+    /// Anything may have changed (the initial build, or an insertion on the hull).
+    All,
 }
 
 #[derive(Clone, Debug, Default)]
@@ -73,18 +92,75 @@ impl Topology {
         }
         for e in dt.undirected_edges() {
             let i = e.fix().index();
-            t.edge_vertices[i] = e.vertices().map(|v| v.fix().index() as u32);
-            let d = e.as_directed();
-            let side = |d: spade::handles::DirectedEdgeHandle<'_, Point2<f64>, (), (), ()>| {
-                d.face().as_inner().map_or(NONE, |f| inner_index(f.fix()) as u32)
-            };
-            let mut pair = [side(d), side(d.rev())];
-            if pair[0] == NONE {
-                pair.swap(0, 1);
-            }
-            t.edge_tris[i] = pair;
+            (t.edge_vertices[i], t.edge_tris[i]) = Self::edge_entry(e);
         }
         t
+    }
+
+    /// An edge's vertices and its triangles (`NONE` second for a hull edge).
+    fn edge_entry(e: spade::handles::UndirectedEdgeHandle<'_, Point2<f64>, (), (), ()>) -> ([u32; 2], [u32; 2]) {
+        let d = e.as_directed();
+        let side = |d: spade::handles::DirectedEdgeHandle<'_, Point2<f64>, (), (), ()>| {
+            d.face().as_inner().map_or(NONE, |f| inner_index(f.fix()) as u32)
+        };
+        let mut pair = [side(d), side(d.rev())];
+        if pair[0] == NONE {
+            pair.swap(0, 1);
+        }
+        (e.vertices().map(|v| v.fix().index() as u32), pair)
+    }
+
+    /// Patch the snapshot after vertex `v` was inserted into `dt` (or became a threat), re-reading
+    /// only the triangles around `v` and their edges; `None` if `v` is on the hull (the caller
+    /// rebuilds).
+    ///
+    /// **Why this is exact.** Inserting `v` (spade: split the face or the edge holding `v`, then
+    /// flip illegal edges) replaces the cavity — the old triangles whose circumcircle holds `v` —
+    /// by the fan of triangles around `v`. spade appends the new faces and edges and rewrites the
+    /// split and flipped ones in place; nothing is removed, so every other index keeps its entry.
+    /// The entries that change are: faces of the fan (new, split or flipped: every face a split or
+    /// a flip writes ends up incident to `v`, `flip_cw` rewrites exactly its two faces and the
+    /// half-edges of their quadrilateral, all of which end up in faces incident to `v`), the
+    /// spokes (edges at `v`: new, split halves, flipped edges), and the cavity boundary (the edges
+    /// opposite `v` in its faces, whose inner side now is a fan face). An edge outside this set
+    /// has both faces outside the cavity, untouched, and a face outside the fan has untouched
+    /// edges, so re-reading the fan's faces and all their edges gives the snapshot
+    /// [`Topology::of`] would build (checked against it in the tests).
+    fn patch(&mut self, dt: &Dt, v: FixedVertexHandle) -> Option<Changed> {
+        let vh = dt.vertex(v);
+        let mut faces: Vec<(u32, [u32; 3], [u32; 3])> = Vec::with_capacity(12);
+        let mut handles = Vec::with_capacity(24);
+        for d in vh.out_edges() {
+            let f = d.face().as_inner()?;
+            faces.push((
+                inner_index(f.fix()) as u32,
+                f.vertices().map(|v| v.fix().index() as u32),
+                f.adjacent_edges().map(|e| e.as_undirected().fix().index() as u32),
+            ));
+            handles.push(d.as_undirected());
+            handles.push(d.next().as_undirected());
+        }
+        handles.sort_unstable_by_key(|h| h.fix().index());
+        handles.dedup_by_key(|h| h.fix().index());
+        let (n_f, n_e) = (dt.num_inner_faces(), dt.num_undirected_edges());
+        self.tri_vertices.resize(n_f, [NONE; 3]);
+        self.tri_edges.resize(n_f, [NONE; 3]);
+        self.edge_vertices.resize(n_e, [NONE; 2]);
+        self.edge_tris.resize(n_e, [NONE; 2]);
+        for &(t, verts, es) in &faces {
+            self.tri_vertices[t as usize] = verts;
+            self.tri_edges[t as usize] = es;
+        }
+        let mut edges: Vec<u32> = Vec::with_capacity(handles.len());
+        for h in handles {
+            let e = h.fix().index();
+            (self.edge_vertices[e], self.edge_tris[e]) = Self::edge_entry(h);
+            edges.push(e as u32);
+        }
+        let mut triangles: Vec<u32> = faces.iter().map(|f| f.0).collect();
+        triangles.sort_unstable();
+        triangles.dedup();
+        Some(Changed::Some { triangles, edges })
     }
 }
 
@@ -165,22 +241,56 @@ impl Triangulation {
         let mut is_threat = vec![false; points.len()];
         is_threat[..n_threat].fill(true);
         let topo = Topology::of(&dt);
-        Ok(Triangulation { dt, is_threat, topo })
+        Ok(Triangulation { dt, is_threat, topo, changed: Changed::All })
     }
 
-    /// Insert a threat incrementally (a pop-up threat), without rebuilding: `O(log n)` expected.
+    /// Insert a threat incrementally (a pop-up threat), without rebuilding: `O(log n)` expected
+    /// for the insertion and `O(k)` to patch the topology snapshot, `k` the number of triangles
+    /// around the new vertex (an insertion on the hull rebuilds it, `O(n)`). [`Self::changed`]
+    /// then lists what changed.
     ///
     /// Returns the vertex index: a new one, or the existing vertex at that position (which becomes
-    /// a threat vertex if it was a corner).
+    /// a threat vertex if it was a corner; the triangles around it are then listed as changed, as
+    /// their edges' eligibility may change).
     pub fn insert_threat(&mut self, position: Vec2) -> Result<usize, TriangulationError> {
+        let n_before = self.dt.num_vertices();
         let h = self.dt.insert(point(position)).map_err(|e| bad(position, e))?;
         let i = h.index();
         if i >= self.is_threat.len() {
             self.is_threat.resize(i + 1, false);
         }
+        let was_threat = self.is_threat[i];
         self.is_threat[i] = true;
-        self.topo = Topology::of(&self.dt);
+        self.changed = if self.dt.num_vertices() == n_before && was_threat {
+            Changed::Some { triangles: Vec::new(), edges: Vec::new() }
+        } else {
+            match self.topo.patch(&self.dt, h) {
+                Some(c) => c,
+                None => {
+                    self.topo = Topology::of(&self.dt);
+                    Changed::All
+                }
+            }
+        };
+        #[cfg(test)]
+        self.check_topology()?;
         Ok(i)
+    }
+
+    /// What the last [`Self::insert_threat`] changed ([`Changed::All`] after [`Self::new`]).
+    pub fn changed(&self) -> &Changed {
+        &self.changed
+    }
+
+    /// Test-only: the patched snapshot equals one rebuilt from scratch.
+    #[cfg(test)]
+    fn check_topology(&self) -> Result<(), TriangulationError> {
+        let fresh = Topology::of(&self.dt);
+        assert_eq!(fresh.tri_vertices, self.topo.tri_vertices, "triangle vertices");
+        assert_eq!(fresh.tri_edges, self.topo.tri_edges, "triangle edges");
+        assert_eq!(fresh.edge_vertices, self.topo.edge_vertices, "edge vertices");
+        assert_eq!(fresh.edge_tris, self.topo.edge_tris, "edge triangles");
+        Ok(())
     }
 
     /// Number of vertices (distinct threat positions and corners).
@@ -452,6 +562,47 @@ mod tests {
                 prop_assert!(!t.locate(Vec2::new(x * 0.999 + 0.3, y * 0.999 + 0.2)).triangles().is_empty());
             }
         }
+    }
+
+    /// Incremental insertions patch the snapshot to exactly what a rebuild gives (checked inside
+    /// every `insert_threat` in test builds), and `changed` lists every entry that differs.
+    #[test]
+    fn patched_topology_equals_a_rebuild_and_changed_lists_every_difference() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut p = |rng: &mut rand_chacha::ChaCha8Rng| {
+            if rng.random::<f64>() < 0.3 {
+                // Lattice points: on edges, on vertices, cocircular.
+                Vec2::new(50.0 * rng.random_range(0..=20) as f64, 50.0 * rng.random_range(0..=16) as f64)
+            } else {
+                Vec2::new(1000.0 * rng.random::<f64>(), 800.0 * rng.random::<f64>())
+            }
+        };
+        let bulk: Vec<Threat> = (0..150).map(|_| Threat { position: p(&mut rng), strength: 1.0 }).collect();
+        let mut t = Triangulation::new(&region(), &bulk).unwrap();
+        assert_eq!(t.changed(), &Changed::All);
+        let mut patched = 0;
+        for _ in 0..400 {
+            let before = t.topo.clone();
+            t.insert_threat(p(&mut rng)).unwrap();
+            let Changed::Some { triangles, edges } = t.changed().clone() else { continue };
+            patched += 1;
+            let after = &t.topo;
+            for k in 0..after.tri_vertices.len() {
+                let same = k < before.tri_vertices.len()
+                    && before.tri_vertices[k] == after.tri_vertices[k]
+                    && before.tri_edges[k] == after.tri_edges[k];
+                assert!(same || triangles.contains(&(k as u32)), "triangle {k} changed unlisted");
+            }
+            for k in 0..after.edge_vertices.len() {
+                let same = k < before.edge_vertices.len()
+                    && before.edge_vertices[k] == after.edge_vertices[k]
+                    && before.edge_tris[k] == after.edge_tris[k];
+                assert!(same || edges.contains(&(k as u32)), "edge {k} changed unlisted");
+            }
+        }
+        assert!(patched > 300, "most insertions patch ({patched})");
+        t.check().unwrap();
     }
 
     /// The global criterion, exactly: no vertex strictly inside any triangle's circumcircle.
