@@ -1,55 +1,87 @@
 //! The incremental event path: replanning every flying UAV after a pop-up threat without
 //! rebuilding the waypoint graph (SPEC §6 replan, SPEC §3 graph).
 //!
-//! [`LiveGraph`] keeps, per triangulation edge, its two vertices as last seen, its eligibility and
-//! the threat cost `J` at its midpoint; per triangle its vertices, `J` at its centroid, its no-fly
-//! flag and the longest midpoint–midpoint edge inside it. When a threat is inserted
-//! ([`LiveGraph::update`]):
-//! - an edge whose vertex pair is unchanged keeps its midpoint, so its new `J` is the old one plus
-//!   the new threat's `s / d⁴` (Eq. 1 is a sum); only the edges of the insertion's cavity (new or
-//!   flipped edges, which spade appends or rewrites in place) are evaluated afresh;
-//! - triangles likewise (centroid `J` and no-fly flag).
+//! # State
 //!
-//! A replan ([`LiveGraph::replan`]) never materialises the graph. The SPEC §3 graph is implicit
-//! in the triangulation: the neighbours of midpoint node `e` are the other eligible edges of the
-//! non-no-fly triangles beside `e`, plus the goal target when `e` is an edge of a triangle holding
-//! it. Eq. 2 weights are computed on the fly from the node `J`, `J_max` and `L_max`, with the same
-//! floating-point expressions as [`crate::graph::Graph::build`], so renormalisation is free.
-//! `J_max` (over eligible midpoints) and `L_max` (over the triangles' cached longest edges, the
-//! start and target edges of this decision's UAVs and alive targets, and their direct edges) are
-//! one linear scan each. Each UAV is then searched with goal-directed A* (heuristic
-//! `beta · |p − goal| / L_max`, admissible and consistent as in [`crate::search::astar`]), in
-//! parallel over UAVs, and its route built exactly as [`crate::plan::Planner::decide`] builds it
-//! (waypoint headings, trajectory, quality).
+//! [`LiveGraph`] keeps, per triangulation edge, its two vertices as last seen, its eligibility,
+//! its midpoint and the threat cost `J` there; per triangle its vertices, centroid, `J` at the
+//! centroid, no-fly flag and the longest midpoint–midpoint edge inside it. When a threat is
+//! inserted ([`LiveGraph::update`]):
+//! - every stored `J` gets the new threat's `s / d⁴` (Eq. 1 is a sum): one streaming pass, in
+//!   parallel, no field evaluation;
+//! - only the entries the insertion rewrote ([`Triangulation::changed`]: the triangles around the
+//!   new vertex and their edges) are re-read; those whose vertices changed are evaluated afresh.
 //!
-//! **Equivalence.** The graph searched is node for node and weight for weight the graph
-//! `Graph::build` would make from the same triangulation; midpoint costs differ from a fresh
-//! evaluation only by the order of the floating-point sum (and by the threat field's own
-//! certified 1e-6 approximation), so routes equal a from-scratch decision unless two paths' weights
-//! are within that tolerance (SPEC §2 allows this). Ties between exactly equal paths may be broken
-//! differently (A* from the start against Dijkstra from the target).
+//! # Searches: A* with reference potentials
 //!
-//! **Cost** per event, `n` threats, `E ≈ 3n` edges, `T ≈ 2n` triangles, `N` UAVs: `O(E + T)`
-//! plain array work for the update and the two scans (no field evaluation but the cavity's),
-//! plus `N` A* searches, each over the corridor the heuristic leaves open.
+//! A replan never materialises the graph: the SPEC §3 graph is implicit in the triangulation
+//! (the neighbours of midpoint `e` are the other eligible edges of the non-no-fly triangles beside
+//! `e`, plus the goal when `e` is an edge of a triangle holding it), and Eq. 2 weights are
+//! computed on the fly with the expressions of [`crate::graph::Graph::build`].
 //!
-//! **Measured** (release, 2 cores, generated 8 km × 6 km layouts, 10 targets; `benches/sim.rs`):
-//! at 10k threats the update is ~1 ms and insertion ~4 ms, but the searches dominate: when the
-//! threat term of Eq. 2 outweighs the length term, `beta · |p − goal| / L_max` prunes little and
-//! one A* costs about one full Dijkstra (~6 ms at 10k threats, ~110 ms at 100k), so an event
-//! with 100 UAVs takes ~0.6 s at 10k threats and ~11 s at 100k (update 17 ms, insertion 58 ms). Planned improvement: one Dijkstra per distinct kept target (from the target, stopping
-//! when its UAVs' starts are settled; midpoint-only trees do not depend on the starts) when there
-//! are fewer targets than UAVs, as `Planner::paths` does.
+//! Per target, a **reference**: the exact distances `D(v)` from the target to every midpoint, by
+//! one full Dijkstra, on the state of some earlier moment `S` (built by [`LiveGraph::prepare`]
+//! once per mission, or on demand). Each UAV is then searched by A* from its start to its target
+//! with the potential `h(v) = c · D(v)`, which stays a valid (consistent) lower bound however many
+//! threats are inserted after `S`:
+//! - **Weights of old arcs only grow, up to the scale `c`.** Write Eq. 2 as
+//!   `W = alpha·(J_a + J_b)/(2 J_max) + beta·len/L_max`. Inserting threats only adds to every
+//!   `J` (old midpoints keep their position), so with `c = min(J_max(S)/J_max, L_max(S)/L_max)`,
+//!   `W ≥ c · W_S` on every arc between two midpoints that existed at `S`. Such an arc lies in a
+//!   triangle that existed at `S`: a triangle created later holds the inserted vertex and two of
+//!   its spokes, which are newer edges. No-fly flags only switch on (centroid costs only grow)
+//!   and eligibility only switches off, so old arcs can only disappear. Hence
+//!   `c·D(u) ≤ c·(W_S(u,v) + D(v)) ≤ W(u,v) + c·D(v)` on every old arc.
+//! - **Midpoints created after `S`** (the cavities of the insertions, a few dozen) get
+//!   `h(w) = min over arcs (W(w, x) + h(x))` (a Dijkstra over those few nodes from their old
+//!   neighbours and the goal), which makes every arc out of them consistent; the arcs into them
+//!   from old nodes, and the arcs from old nodes into the goal, are then checked. If a check fails
+//!   (a new node would be a shortcut), the reference is rebuilt on the current state, for that
+//!   target only.
+//!
+//! A consistent potential with `h(goal) = 0` is a lower bound of the distance to the goal, so A*
+//! returns a shortest path. It is shrunk by a relative 1e-9 against rounding, and the search
+//! reopens nodes, so it stays exact even if rounding made it slightly inconsistent. Right after a
+//! pop-up, `c ≈ 1` and the potentials are nearly exact away from the new threat: each A* settles
+//! little more than its path and the detour region around the pop-up.
+//!
+//! Why not reuse the old shortest-path trees directly: every midpoint's `J` changes (the new
+//! threat's `s/d⁴` is tiny far away but not zero), and `J_max`, `L_max` rescale the two terms
+//! independently, so the order of paths can change anywhere (only the ratio
+//! `beta·J_max / (alpha·L_max)` of the unnormalised form `(J_a+J_b)/2 + λ·len` matters, and it
+//! changes with `J_max`); an old tree is not exact, but it is a lower bound, which is what A*
+//! needs.
+//!
+//! # Equivalence
+//!
+//! The graph searched is node for node and weight for weight the graph `Graph::build` would make
+//! from the same triangulation; midpoint costs differ from a fresh evaluation only by the order of
+//! the floating-point sum (and by the threat field's own certified 1e-6 approximation), so routes
+//! equal a from-scratch decision unless two paths' weights are within that tolerance (SPEC §2
+//! allows this). Ties between exactly equal paths may be broken differently (A* from the start
+//! against Dijkstra from the target).
+//!
+//! # Cost
+//!
+//! Per event, `n` threats, `E ≈ 3n` edges, `T ≈ 2n` triangles, `N` UAVs: `O(E + T)` streaming
+//! array work (update, `J_max`, `L_max`), `O(k log k)` for the `k` midpoints created since the
+//! references, and `N` A* searches over the nodes whose reduced cost is below the pop-up's
+//! detour. `benches/sim.rs` prints the figures ([`crate::sim::bench`]).
 
 use crate::decide::{Agent, Route, build_route};
 use crate::field::ThreatField;
 use crate::geom::Vec2;
 use crate::graph::{Graph, GraphParams};
 use crate::scenario::{Scenario, Threat};
-use crate::triangulation::{NONE, Triangulation};
+use crate::triangulation::{Changed, NONE, Triangulation};
 use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
+use std::time::Instant;
+
+/// Relative shrink of the reference potentials, against rounding in their sums (the search
+/// reopens nodes, so a tiny inconsistency costs time, never optimality).
+const POTENTIAL_SHRINK: f64 = 1e-9;
 
 /// The incremental state of the waypoint graph (see the module docs).
 #[derive(Clone, Debug)]
@@ -59,11 +91,59 @@ pub struct LiveGraph {
     edge_eligible: Vec<bool>,
     edge_mid: Vec<Vec2>,
     edge_j: Vec<f64>,
+    /// Per edge: the update count when its entry was last rewritten (0: from the seed graph).
+    edge_born: Vec<u32>,
+    /// `(update count, edge)` of every rewrite, in order.
+    born_log: Vec<(u32, u32)>,
     tri_verts: Vec<[u32; 3]>,
+    tri_centroid: Vec<Vec2>,
     tri_j: Vec<f64>,
     tri_no_fly: Vec<bool>,
     /// Longest midpoint–midpoint edge inside each triangle (m; 0 if fewer than two eligible).
     tri_pair_max: Vec<f64>,
+    /// Number of updates so far.
+    stamp: u32,
+    /// Reference distances, one per target position.
+    refs: Vec<Reference>,
+}
+
+/// A consistent potential toward one target, valid for the state at update count `stamp`: at
+/// first the exact distances of a full Dijkstra, then repaired at each replan (see the module
+/// docs). `h(e) = mult · raw[e]`.
+#[derive(Clone, Debug)]
+struct Reference {
+    goal: Vec2,
+    stamp: u32,
+    j_max: f64,
+    l_max: f64,
+    mult: f64,
+    /// Per edge index, infinite where the goal is unreachable.
+    raw: Vec<f64>,
+}
+
+impl Reference {
+    #[inline]
+    fn h(&self, e: usize) -> f64 {
+        match self.raw.get(e) {
+            Some(&r) => self.mult * r,
+            None => f64::INFINITY,
+        }
+    }
+}
+
+/// Stage figures of one replan.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ReplanStats {
+    /// References built during the replan (a target seen first, or a zero scale).
+    pub rebuilt: usize,
+    /// Midpoints created since the references, over all targets searched.
+    pub fresh_nodes: usize,
+    /// Nodes whose potential the repairs lowered or set, over all targets searched.
+    pub repaired: usize,
+    /// Nodes settled by all A* searches together.
+    pub settled: usize,
+    /// Smallest potential scale `c` over the targets searched.
+    pub min_scale: f64,
 }
 
 /// The routes of one incremental replan.
@@ -77,6 +157,14 @@ pub struct LiveDecision {
     pub j_max: f64,
     /// `L_max` of this decision (m).
     pub l_max: f64,
+    /// Per routed agent: its scenario UAV index and the Eq. 2 weight of its path.
+    pub weights: Vec<(usize, f64)>,
+    /// Wall time of the searches, with the `J_max` and `L_max` scans and the potentials (s).
+    pub searches_s: f64,
+    /// Wall time of route building (s).
+    pub routes_s: f64,
+    /// Search figures.
+    pub stats: ReplanStats,
 }
 
 fn centroid(tri: &Triangulation, t: usize) -> Vec2 {
@@ -89,20 +177,29 @@ fn no_fly_threshold(params: &GraphParams) -> f64 {
     1.0 / (r2 * r2)
 }
 
+/// Minimum length of a parallel chunk of the streaming passes.
+const CHUNK: usize = 8192;
+
 impl LiveGraph {
     /// Seed from a graph built over `tri` (its midpoint and centroid costs are reused as they are).
     pub fn from_graph(tri: &Triangulation, params: GraphParams, g: &Graph) -> LiveGraph {
         let n_e = tri.num_edges();
+        let n_t = tri.num_triangles();
         let mut live = LiveGraph {
             params,
             edge_verts: (0..n_e).map(|e| tri.edge(e).map(|v| v as u32)).collect(),
             edge_eligible: (0..n_e).map(|e| g.edge_node[e] != NONE).collect(),
             edge_mid: vec![Vec2::ZERO; n_e],
             edge_j: vec![0.0; n_e],
-            tri_verts: (0..tri.num_triangles()).map(|t| tri.triangle(t).map(|v| v as u32)).collect(),
-            tri_j: if params.no_fly_radius > 0.0 { g.centroid_j.clone() } else { vec![0.0; tri.num_triangles()] },
+            edge_born: vec![0; n_e],
+            born_log: Vec::new(),
+            tri_verts: (0..n_t).map(|t| tri.triangle(t).map(|v| v as u32)).collect(),
+            tri_centroid: (0..n_t).map(|t| centroid(tri, t)).collect(),
+            tri_j: if params.no_fly_radius > 0.0 { g.centroid_j.clone() } else { vec![0.0; n_t] },
             tri_no_fly: g.no_fly.clone(),
-            tri_pair_max: vec![0.0; tri.num_triangles()],
+            tri_pair_max: vec![0.0; n_t],
+            stamp: 0,
+            refs: Vec::new(),
         };
         for e in 0..n_e {
             let n = g.edge_node[e];
@@ -111,10 +208,27 @@ impl LiveGraph {
                 live.edge_j[e] = g.midpoint_j[n as usize];
             }
         }
-        for t in 0..tri.num_triangles() {
+        for t in 0..n_t {
             live.tri_pair_max[t] = live.pair_max(tri, t);
         }
         live
+    }
+
+    /// Build the reference distances of these target positions (once per mission; replans build
+    /// missing ones on demand). One full Dijkstra per target, in parallel.
+    pub fn prepare(&mut self, tri: &Triangulation, goals: &[Vec2]) {
+        let mut todo: Vec<Vec2> = Vec::new();
+        for &g in goals {
+            if !self.refs.iter().any(|r| r.goal == g) && !todo.contains(&g) {
+                todo.push(g);
+            }
+        }
+        if todo.is_empty() {
+            return;
+        }
+        let (j_max, l_max) = self.scales(tri, &[], &todo);
+        let built: Vec<Reference> = todo.par_iter().map(|&g| self.reference(tri, g, j_max, l_max)).collect();
+        self.refs.extend(built);
     }
 
     fn eligible(&self, tri: &Triangulation, e: usize) -> bool {
@@ -136,29 +250,72 @@ impl LiveGraph {
 
     /// Bring the state up to date after `threat` was inserted into `tri` and `field`.
     pub fn update(&mut self, tri: &Triangulation, field: &ThreatField, threat: Threat) {
+        self.stamp += 1;
+        let stamp = self.stamp;
         let add = |p: Vec2| {
             let d2 = threat.position.dist2(p);
             threat.strength / (d2 * d2)
         };
-        // Edges.
-        let n_e = tri.num_edges();
-        let old_e = self.edge_verts.len();
+        // Every stored cost gets the new term; rewritten entries are overwritten below.
+        self.edge_j
+            .par_iter_mut()
+            .zip(self.edge_mid.par_iter())
+            .zip(self.edge_eligible.par_iter())
+            .with_min_len(CHUNK)
+            .for_each(|((j, &m), &el)| {
+                if el {
+                    *j += add(m);
+                }
+            });
+        let no_fly = self.params.no_fly_radius > 0.0;
+        let threshold = no_fly_threshold(&self.params);
+        if no_fly {
+            self.tri_j
+                .par_iter_mut()
+                .zip(self.tri_no_fly.par_iter_mut())
+                .zip(self.tri_centroid.par_iter())
+                .with_min_len(CHUNK)
+                .for_each(|((j, nf), &c)| {
+                    *j += add(c);
+                    *nf = *j > threshold;
+                });
+        }
+        let (n_e, n_t) = (tri.num_edges(), tri.num_triangles());
+        let (old_e, old_t) = (self.edge_verts.len(), self.tri_verts.len());
         self.edge_verts.resize(n_e, [u32::MAX; 2]);
         self.edge_eligible.resize(n_e, false);
         self.edge_mid.resize(n_e, Vec2::ZERO);
         self.edge_j.resize(n_e, 0.0);
+        self.edge_born.resize(n_e, stamp);
+        self.tri_verts.resize(n_t, [u32::MAX; 3]);
+        self.tri_centroid.resize(n_t, Vec2::ZERO);
+        self.tri_j.resize(n_t, 0.0);
+        self.tri_no_fly.resize(n_t, false);
+        self.tri_pair_max.resize(n_t, 0.0);
+        let (edges, tris): (Vec<usize>, Vec<usize>) = match tri.changed() {
+            Changed::Some { triangles, edges } => {
+                (edges.iter().map(|&e| e as usize).collect(), triangles.iter().map(|&t| t as usize).collect())
+            }
+            Changed::All => ((0..n_e).collect(), (0..n_t).collect()),
+        };
+        // Edges.
         let mut fresh: Vec<usize> = Vec::new();
-        for e in 0..n_e {
+        for e in edges {
             let verts = tri.edge(e).map(|v| v as u32);
             if e < old_e && verts == self.edge_verts[e] {
-                if self.edge_eligible[e] {
-                    self.edge_j[e] += add(self.edge_mid[e]);
+                // Same midpoint; only eligibility can change (a corner that became a threat).
+                if self.edge_eligible[e] && !self.eligible(tri, e) {
+                    self.edge_eligible[e] = false;
+                    self.edge_born[e] = stamp;
+                    self.born_log.push((stamp, e as u32));
                 }
             } else {
                 self.edge_verts[e] = verts;
                 self.edge_eligible[e] = self.eligible(tri, e);
                 let [u, v] = tri.edge(e);
                 self.edge_mid[e] = tri.vertex(u).midpoint(tri.vertex(v));
+                self.edge_born[e] = stamp;
+                self.born_log.push((stamp, e as u32));
                 if self.edge_eligible[e] {
                     fresh.push(e);
                 }
@@ -171,34 +328,22 @@ impl LiveGraph {
             self.edge_j[e] = j;
         }
         // Triangles.
-        let n_t = tri.num_triangles();
-        let old_t = self.tri_verts.len();
-        self.tri_verts.resize(n_t, [u32::MAX; 3]);
-        self.tri_j.resize(n_t, 0.0);
-        self.tri_no_fly.resize(n_t, false);
-        self.tri_pair_max.resize(n_t, 0.0);
-        let no_fly = self.params.no_fly_radius > 0.0;
-        let threshold = no_fly_threshold(&self.params);
         let mut fresh_t: Vec<usize> = Vec::new();
-        for t in 0..n_t {
+        for t in tris {
             let verts = tri.triangle(t).map(|v| v as u32);
-            if t < old_t && verts == self.tri_verts[t] {
-                if no_fly {
-                    self.tri_j[t] += add(centroid(tri, t));
-                    self.tri_no_fly[t] = self.tri_j[t] > threshold;
-                }
-            } else {
+            if !(t < old_t && verts == self.tri_verts[t]) {
                 self.tri_verts[t] = verts;
-                self.tri_pair_max[t] = self.pair_max(tri, t);
+                self.tri_centroid[t] = centroid(tri, t);
                 if no_fly {
                     fresh_t.push(t);
                 } else {
                     self.tri_no_fly[t] = false;
                 }
             }
+            self.tri_pair_max[t] = self.pair_max(tri, t);
         }
         if no_fly {
-            let points: Vec<Vec2> = fresh_t.iter().map(|&t| centroid(tri, t)).collect();
+            let points: Vec<Vec2> = fresh_t.iter().map(|&t| self.tri_centroid[t]).collect();
             let mut js = vec![0.0; points.len()];
             field.costs(&points, &mut js);
             for (&t, &j) in fresh_t.iter().zip(&js) {
@@ -208,71 +353,283 @@ impl LiveGraph {
         }
     }
 
+    /// `J_max` over eligible midpoints and `L_max` over the graph edges of this decision (the
+    /// triangles' internal edges, the start and target edges, the direct start–target edges).
+    fn scales(&self, tri: &Triangulation, starts: &[Vec2], goals: &[Vec2]) -> (f64, f64) {
+        let j_max = self
+            .edge_j
+            .par_iter()
+            .zip(self.edge_eligible.par_iter())
+            .with_min_len(CHUNK)
+            .map(|(&j, &el)| if el { j } else { 0.0 })
+            .reduce(|| 0.0, f64::max);
+        let mut l_max = self
+            .tri_pair_max
+            .par_iter()
+            .zip(self.tri_no_fly.par_iter())
+            .with_min_len(CHUNK)
+            .map(|(&l, &nf)| if nf { 0.0 } else { l })
+            .reduce(|| 0.0, f64::max);
+        let mut near = Vec::new();
+        let st: Vec<Vec<usize>> = starts.iter().map(|&p| tri.locate(p).triangles().to_vec()).collect();
+        let gt: Vec<Vec<usize>> = goals.iter().map(|&p| tri.locate(p).triangles().to_vec()).collect();
+        for (tris, &p) in st.iter().chain(gt.iter()).zip(starts.iter().chain(goals)) {
+            self.eligible_of(tri, tris, &mut near);
+            for &e in &near {
+                l_max = l_max.max(self.edge_mid[e].dist(p));
+            }
+        }
+        for (s, &a) in st.iter().zip(starts) {
+            for (g, &b) in gt.iter().zip(goals) {
+                if s.iter().any(|t| g.contains(t)) {
+                    l_max = l_max.max(a.dist(b));
+                }
+            }
+        }
+        (j_max, l_max)
+    }
+
+    /// A full Dijkstra from `goal` over the current state (weights with these `J_max`, `L_max`).
+    fn reference(&self, tri: &Triangulation, goal: Vec2, j_max: f64, l_max: f64) -> Reference {
+        let ctx = Ctx::new(self, tri, j_max, l_max);
+        let n_e = self.edge_j.len();
+        let mut dist = vec![f64::INFINITY; n_e];
+        let gt = tri.locate(goal).triangles().to_vec();
+        let mut heap = BinaryHeap::new();
+        let mut near = Vec::new();
+        self.eligible_of(tri, &gt, &mut near);
+        for &e in &near {
+            let w = ctx.weight(ctx.mu(e), 0.0, self.edge_mid[e].dist(goal));
+            if w < dist[e] {
+                dist[e] = w;
+                heap.push(Entry { key: w, dist: w, node: e as u32 });
+            }
+        }
+        while let Some(Entry { dist: d, node, .. }) = heap.pop() {
+            let e = node as usize;
+            if d > dist[e] {
+                continue;
+            }
+            ctx.for_each_neighbour(e, |f, w| {
+                let nd = d + w;
+                if nd < dist[f] {
+                    dist[f] = nd;
+                    heap.push(Entry { key: nd, dist: nd, node: f as u32 });
+                }
+            });
+        }
+        Reference { goal, stamp: self.stamp, j_max, l_max, mult: 1.0 - POTENTIAL_SHRINK, raw: dist }
+    }
+
     /// Replan every agent to its kept target (`keep[k]`, a scenario target index, for agent `k`)
     /// among the alive `targets`, on the current state: the routes `Planner::decide` with
     /// `Targeting::Keep` would give (see the module docs).
     pub fn replan(
-        &self,
+        &mut self,
         tri: &Triangulation,
         scenario: &Scenario,
         agents: &[Agent],
         targets: &[usize],
         keep: &[usize],
     ) -> LiveDecision {
-        let starts: Vec<Vec<usize>> = agents.iter().map(|a| tri.locate(a.pose.position).triangles().to_vec()).collect();
-        let goals: Vec<Vec<usize>> =
-            targets.iter().map(|&j| tri.locate(scenario.targets[j].position).triangles().to_vec()).collect();
-        let j_max = self
-            .edge_j
-            .iter()
-            .zip(&self.edge_eligible)
-            .filter(|(_, el)| **el)
-            .map(|(&j, _)| j)
-            .fold(0.0, f64::max);
-        // L_max: triangle-internal edges, then start/target edges and direct start–target edges.
-        let mut l_max = self
-            .tri_pair_max
-            .iter()
-            .zip(&self.tri_no_fly)
-            .filter(|(_, nf)| !**nf)
-            .map(|(&l, _)| l)
-            .fold(0.0, f64::max);
-        let mut near = Vec::new();
-        let positions = agents.iter().map(|a| a.pose.position).chain(targets.iter().map(|&j| scenario.targets[j].position));
-        for (tris, p) in starts.iter().chain(goals.iter()).zip(positions) {
-            self.eligible_of(tri, tris, &mut near);
-            for &e in &near {
-                l_max = l_max.max(self.edge_mid[e].dist(p));
+        let clock = Instant::now();
+        let start_pos: Vec<Vec2> = agents.iter().map(|a| a.pose.position).collect();
+        let goal_pos: Vec<Vec2> = targets.iter().map(|&j| scenario.targets[j].position).collect();
+        let starts: Vec<Vec<usize>> = start_pos.iter().map(|&p| tri.locate(p).triangles().to_vec()).collect();
+        let goals: Vec<Vec<usize>> = goal_pos.iter().map(|&p| tri.locate(p).triangles().to_vec()).collect();
+        let (j_max, l_max) = self.scales(tri, &start_pos, &goal_pos);
+        // Columns with at least one agent.
+        let cols: Vec<Option<usize>> = keep.iter().map(|j| targets.iter().position(|t| t == j)).collect();
+        let mut used: Vec<usize> = cols.iter().flatten().copied().collect();
+        used.sort_unstable();
+        used.dedup();
+
+        // Potentials per used column: the reference (built if missing), repaired to this state.
+        let mut stats = ReplanStats { min_scale: f64::INFINITY, ..ReplanStats::default() };
+        let missing: Vec<Vec2> =
+            used.iter().map(|&c| goal_pos[c]).filter(|g| !self.refs.iter().any(|r| r.goal == *g)).collect();
+        if !missing.is_empty() {
+            stats.rebuilt += missing.len();
+            let built: Vec<Reference> = missing.par_iter().map(|&g| self.reference(tri, g, j_max, l_max)).collect();
+            self.refs.extend(built);
+        }
+        let mut refs = std::mem::take(&mut self.refs);
+        let ref_of: Vec<Option<usize>> =
+            (0..targets.len()).map(|c| refs.iter().position(|r| r.goal == goal_pos[c])).collect();
+        {
+            let this = &*self;
+            let ctx = Ctx::new(this, tri, j_max, l_max);
+            let outcomes: Vec<Option<Repair>> = refs
+                .par_iter_mut()
+                .map(|r| {
+                    let c = used.iter().copied().find(|&c| goal_pos[c] == r.goal)?;
+                    match this.repair(&ctx, r, &goals[c]) {
+                        Some(rep) => Some(rep),
+                        None => {
+                            *r = this.reference(tri, r.goal, j_max, l_max);
+                            Some(Repair { rebuilt: true, scale: 1.0, ..Repair::default() })
+                        }
+                    }
+                })
+                .collect();
+            for o in outcomes.iter().flatten() {
+                stats.rebuilt += usize::from(o.rebuilt);
+                stats.fresh_nodes += o.fresh;
+                stats.repaired += o.repaired;
+                stats.min_scale = stats.min_scale.min(o.scale);
             }
         }
-        for (st, a) in starts.iter().zip(agents) {
-            for (gt, &j) in goals.iter().zip(targets) {
-                if st.iter().any(|t| gt.contains(t)) {
-                    l_max = l_max.max(a.pose.position.dist(scenario.targets[j].position));
-                }
-            }
-        }
-        let ctx = Ctx { live: self, tri, j_max, l_max, alpha: self.params.weights.alpha, beta: self.params.weights.beta };
-        let planned: Vec<Option<Route>> = agents
+        self.refs = refs;
+
+        let ctx = Ctx::new(self, tri, j_max, l_max);
+        let found: Vec<Option<(usize, Vec<usize>, f64, usize)>> = cols
+            .par_iter()
+            .zip(start_pos.par_iter())
+            .zip(starts.par_iter())
+            .map_init(Search::default, |ws, ((col, &start), st)| {
+                let col = (*col)?;
+                let pot = &self.refs[ref_of[col]?];
+                let (mids, w, settled) = ctx.search(ws, pot, start, st, goal_pos[col], &goals[col])?;
+                Some((col, mids, w, settled))
+            })
+            .collect();
+        stats.settled = found.iter().flatten().map(|f| f.3).sum();
+        let searches_s = clock.elapsed().as_secs_f64();
+
+        let clock = Instant::now();
+        let no_fly = &self.tri_no_fly;
+        let planned: Vec<Option<(Route, f64)>> = agents
             .par_iter()
             .zip(starts.par_iter())
-            .zip(keep.par_iter())
-            .map_init(Search::default, |ws, ((agent, st), &target)| {
-                let col = targets.iter().position(|&t| t == target)?;
-                let goal_pos = scenario.targets[target].position;
-                let mids = ctx.search(ws, agent.pose.position, st, goal_pos, &goals[col])?;
-                Some(build_route(tri, &self.tri_no_fly, scenario, agent, target, &mids, st, &goals[col]))
+            .zip(found.par_iter())
+            .map(|((agent, st), f)| {
+                let (col, mids, w, _) = f.as_ref()?;
+                Some((build_route(tri, no_fly, scenario, agent, targets[*col], mids, st, &goals[*col]), *w))
             })
             .collect();
         let mut routes = Vec::with_capacity(agents.len());
+        let mut weights = Vec::with_capacity(agents.len());
         let mut unrouted = Vec::new();
         for (a, r) in agents.iter().zip(planned) {
             match r {
-                Some(r) => routes.push(r),
+                Some((r, w)) => {
+                    weights.push((a.uav, w));
+                    routes.push(r);
+                }
                 None => unrouted.push(a.uav),
             }
         }
-        LiveDecision { routes, unrouted, j_max, l_max }
+        if stats.min_scale == f64::INFINITY {
+            stats.min_scale = 1.0;
+        }
+        LiveDecision { routes, unrouted, j_max, l_max, weights, searches_s, routes_s: clock.elapsed().as_secs_f64(), stats }
+    }
+
+    /// Repair reference `rf` to the current state (see the module docs): rescale it, then one
+    /// Dijkstra from the midpoints created since it was last valid (each valued by its arcs to
+    /// old nodes and the goal) and from the goal, lowering the potential wherever that gives less,
+    /// pruned where it does not. `None` if the scale is zero (the reference must be rebuilt).
+    fn repair(&self, ctx: &Ctx<'_>, rf: &mut Reference, gt: &[usize]) -> Option<Repair> {
+        let ratio = |then: f64, now: f64| {
+            if then > 0.0 {
+                if now > 0.0 { then / now } else { 0.0 }
+            } else {
+                f64::INFINITY
+            }
+        };
+        let mut c = f64::INFINITY;
+        if self.params.weights.alpha != 0.0 {
+            c = c.min(ratio(rf.j_max, ctx.j_max));
+        }
+        if self.params.weights.beta != 0.0 {
+            c = c.min(ratio(rf.l_max, ctx.l_max));
+        }
+        if !(c > 0.0) || !c.is_finite() {
+            return None;
+        }
+        let mult = rf.mult * c * (1.0 - POTENTIAL_SHRINK);
+        if !(mult > 0.0) {
+            return None;
+        }
+        let goal = rf.goal;
+        let stamp = rf.stamp;
+        let is_fresh = |e: usize| self.edge_born[e] > stamp;
+        // Midpoints created since the reference, still eligible.
+        let from = self.born_log.partition_point(|&(s, _)| s <= stamp);
+        let mut fresh: Vec<u32> =
+            self.born_log[from..].iter().map(|&(_, e)| e).filter(|&e| self.edge_eligible[e as usize]).collect();
+        fresh.sort_unstable();
+        fresh.dedup();
+        // Values set or lowered (exact, before the division by `mult`).
+        let mut val: std::collections::HashMap<u32, f64> = std::collections::HashMap::with_capacity(4 * fresh.len() + 8);
+        let old_h = |e: usize| match rf.raw.get(e) {
+            Some(&r) => mult * r,
+            None => f64::INFINITY,
+        };
+        let cur = |val: &std::collections::HashMap<u32, f64>, e: usize| match val.get(&(e as u32)) {
+            Some(&v) => v,
+            None if is_fresh(e) => f64::INFINITY,
+            None => old_h(e),
+        };
+        let mut heap: BinaryHeap<Entry> = BinaryHeap::new();
+        for &w in &fresh {
+            let e = w as usize;
+            let mut best = f64::INFINITY;
+            ctx.for_each_neighbour(e, |f, wt| {
+                if !is_fresh(f) {
+                    best = best.min(wt + old_h(f));
+                }
+            });
+            if ctx.touches_goal(e, gt) {
+                best = best.min(ctx.weight(ctx.mu(e), 0.0, self.edge_mid[e].dist(goal)));
+            }
+            val.insert(w, best);
+            if best.is_finite() {
+                heap.push(Entry { key: best, dist: best, node: w });
+            }
+        }
+        // The goal as a source: its arcs may be new.
+        let mut near = Vec::new();
+        self.eligible_of(ctx.tri, gt, &mut near);
+        for &e in &near {
+            let nd = ctx.weight(ctx.mu(e), 0.0, self.edge_mid[e].dist(goal));
+            if nd < cur(&val, e) {
+                val.insert(e as u32, nd);
+                heap.push(Entry { key: nd, dist: nd, node: e as u32 });
+            }
+        }
+        while let Some(Entry { dist: d, node, .. }) = heap.pop() {
+            if d > cur(&val, node as usize) {
+                continue;
+            }
+            ctx.for_each_neighbour(node as usize, |f, wt| {
+                let nd = d + wt;
+                if nd < cur(&val, f) {
+                    val.insert(f as u32, nd);
+                    heap.push(Entry { key: nd, dist: nd, node: f as u32 });
+                }
+            });
+        }
+        // Commit: the repaired potential is the reference of this state.
+        let n_e = self.edge_j.len();
+        if rf.raw.len() < n_e {
+            rf.raw.resize(n_e, f64::INFINITY);
+        }
+        // Fresh nodes no value reached (no arcs): unreachable.
+        for &w in &fresh {
+            if !val.contains_key(&w) {
+                rf.raw[w as usize] = f64::INFINITY;
+            }
+        }
+        let repaired = val.len();
+        for (&e, &v) in &val {
+            rf.raw[e as usize] = v / mult;
+        }
+        rf.mult = mult;
+        rf.stamp = self.stamp;
+        rf.j_max = ctx.j_max;
+        rf.l_max = ctx.l_max;
+        Some(Repair { rebuilt: false, fresh: fresh.len(), repaired, scale: c })
     }
 
     /// Eligible edges of the triangles `tris`, sorted and deduplicated.
@@ -284,6 +641,15 @@ impl LiveGraph {
         near.sort_unstable();
         near.dedup();
     }
+}
+
+/// What one repair did.
+#[derive(Clone, Copy, Debug, Default)]
+struct Repair {
+    rebuilt: bool,
+    fresh: usize,
+    repaired: usize,
+    scale: f64,
 }
 
 struct Ctx<'a> {
@@ -330,7 +696,11 @@ struct Search {
 
 const NO_PRED: u32 = u32::MAX;
 
-impl Ctx<'_> {
+impl<'a> Ctx<'a> {
+    fn new(live: &'a LiveGraph, tri: &'a Triangulation, j_max: f64, l_max: f64) -> Self {
+        Ctx { live, tri, j_max, l_max, alpha: live.params.weights.alpha, beta: live.params.weights.beta }
+    }
+
     #[inline]
     fn mu(&self, e: usize) -> f64 {
         if self.j_max > 0.0 { self.live.edge_j[e] / self.j_max } else { 0.0 }
@@ -344,9 +714,41 @@ impl Ctx<'_> {
         self.alpha * threat + self.beta * length
     }
 
-    /// A* from a start (in triangles `st`) to a goal (in triangles `gt`): the midpoint edges of
-    /// the optimal path, or `None` if unreachable. Node ids: edges `0..E`, start `E`, goal `E + 1`.
-    fn search(&self, ws: &mut Search, start: Vec2, st: &[usize], goal: Vec2, gt: &[usize]) -> Option<Vec<usize>> {
+    /// The midpoint neighbours of midpoint `e` (through non-no-fly triangles) with arc weights.
+    #[inline]
+    fn for_each_neighbour(&self, e: usize, mut f: impl FnMut(usize, f64)) {
+        let (mu_e, p_e) = (self.mu(e), self.live.edge_mid[e]);
+        for t in self.tri.edge_triangles(e) {
+            if t == NONE || self.live.tri_no_fly[t as usize] {
+                continue;
+            }
+            for g in self.tri.triangle_edges(t as usize) {
+                if g != e && self.live.edge_eligible[g] {
+                    f(g, self.weight(mu_e, self.mu(g), p_e.dist(self.live.edge_mid[g])));
+                }
+            }
+        }
+    }
+
+    /// Whether midpoint `e` is joined to the goal (an edge of a triangle holding it).
+    #[inline]
+    fn touches_goal(&self, e: usize, gt: &[usize]) -> bool {
+        self.tri.edge_triangles(e).iter().any(|&t| t != NONE && gt.contains(&(t as usize)))
+    }
+
+    /// A* from a start (in triangles `st`) to the potential's goal (in triangles `gt`): the
+    /// midpoint edges of the optimal path, its weight and the number of nodes settled, or `None`
+    /// if unreachable. Node ids: edges `0..E`, start `E`, goal `E + 1`.
+    fn search(
+        &self,
+        ws: &mut Search,
+        pot: &Reference,
+        start: Vec2,
+        st: &[usize],
+        goal: Vec2,
+        gt: &[usize],
+    ) -> Option<(Vec<usize>, f64, usize)> {
+        debug_assert_eq!(goal, pot.goal);
         if st.is_empty() || gt.is_empty() {
             return None;
         }
@@ -366,38 +768,42 @@ impl Ctx<'_> {
         }
         ws.touched.clear();
         ws.heap.clear();
-        let k = if self.l_max > 0.0 { self.beta / self.l_max } else { 0.0 } * (1.0 - 1e-12);
-        let h = |p: Vec2| k * p.dist(goal);
-        let pos = |node: u32| if node == s_node { start } else if node == g_node { goal } else { self.live.edge_mid[node as usize] };
+        let live = self.live;
+        let h = |node: u32| if node == g_node || node == s_node { 0.0 } else { pot.h(node as usize) };
 
         ws.dist[s_node as usize] = 0.0;
         ws.touched.push(s_node);
-        ws.heap.push(Entry { key: h(start), dist: 0.0, node: s_node });
+        ws.heap.push(Entry { key: 0.0, dist: 0.0, node: s_node });
         let relax = |ws: &mut Search, from: u32, m: u32, w: f64, d: f64| {
             let nd = d + w;
             let slot = &mut ws.dist[m as usize];
             if nd < *slot {
+                let hm = h(m);
+                if hm == f64::INFINITY {
+                    return; // Cannot reach the goal.
+                }
                 if !slot.is_finite() {
                     ws.touched.push(m);
                 }
                 *slot = nd;
                 ws.pred[m as usize] = from;
-                ws.heap.push(Entry { key: nd + h(pos(m)), dist: nd, node: m });
+                ws.heap.push(Entry { key: nd + hm, dist: nd, node: m });
             }
         };
-        let tri = self.tri;
+        let mut settled = 0;
         while let Some(Entry { dist, node, .. }) = ws.heap.pop() {
             if dist > ws.dist[node as usize] {
                 continue;
             }
+            settled += 1;
             if node == g_node {
                 break;
             }
             if node == s_node {
                 let mut near = std::mem::take(&mut ws.near);
-                self.live.eligible_of(tri, st, &mut near);
+                live.eligible_of(self.tri, st, &mut near);
                 for &e in &near {
-                    let w = self.weight(0.0, self.mu(e), self.live.edge_mid[e].dist(start));
+                    let w = self.weight(0.0, self.mu(e), live.edge_mid[e].dist(start));
                     relax(ws, s_node, e as u32, w, dist);
                 }
                 ws.near = near;
@@ -407,26 +813,9 @@ impl Ctx<'_> {
                 continue;
             }
             let e = node as usize;
-            let (mu_e, p_e) = (self.mu(e), self.live.edge_mid[e]);
-            let mut to_goal = false;
-            for t in tri.edge_triangles(e) {
-                if t == NONE {
-                    continue;
-                }
-                let t = t as usize;
-                to_goal |= gt.contains(&t);
-                if self.live.tri_no_fly[t] {
-                    continue;
-                }
-                for f in tri.triangle_edges(t) {
-                    if f != e && self.live.edge_eligible[f] {
-                        let w = self.weight(mu_e, self.mu(f), p_e.dist(self.live.edge_mid[f]));
-                        relax(ws, node, f as u32, w, dist);
-                    }
-                }
-            }
-            if to_goal {
-                relax(ws, node, g_node, self.weight(mu_e, 0.0, p_e.dist(goal)), dist);
+            self.for_each_neighbour(e, |f, w| relax(ws, node, f as u32, w, dist));
+            if self.touches_goal(e, gt) {
+                relax(ws, node, g_node, self.weight(self.mu(e), 0.0, live.edge_mid[e].dist(goal)), dist);
             }
         }
         if !ws.dist[g_node as usize].is_finite() {
@@ -439,6 +828,6 @@ impl Ctx<'_> {
             n = ws.pred[n as usize];
         }
         mids.reverse();
-        Some(mids)
+        Some((mids, ws.dist[g_node as usize], settled))
     }
 }

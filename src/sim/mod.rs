@@ -54,6 +54,7 @@
 //! - The mission ends with status `completed` (every target destroyed), `no_uav_flying`, or
 //!   `time_limit`.
 
+pub mod bench;
 pub mod crossing;
 pub mod exposure;
 pub mod live;
@@ -358,9 +359,12 @@ impl<'a> Sim<'a> {
             s.uavs.iter().enumerate().map(|(i, u)| Agent { uav: i, pose: Pose::new(u.position, u.heading) }).collect();
         let targets: Vec<usize> = (0..s.targets.len()).collect();
         let decision = planner.decide(s, &agents, &targets, Targeting::Assign(opts.solver))?;
-        let live = opts
-            .incremental
-            .then(|| live::LiveGraph::from_graph(&planner.triangulation, planner.params, &decision.paths.graph));
+        let live = opts.incremental.then(|| {
+            let mut live = live::LiveGraph::from_graph(&planner.triangulation, planner.params, &decision.paths.graph);
+            let goals: Vec<crate::geom::Vec2> = s.targets.iter().map(|t| t.position).collect();
+            live.prepare(&planner.triangulation, &goals);
+            live
+        });
         let mut uavs: Vec<UavState> = s
             .uavs
             .iter()
@@ -589,7 +593,7 @@ impl<'a> Sim<'a> {
         let agents: Vec<Agent> = flying.iter().map(|&i| Agent { uav: i, pose: self.uavs[i].pose_at(t) }).collect();
         let keep: Vec<usize> = flying.iter().map(|&i| self.uavs[i].flight.as_ref().expect("flying").target).collect();
         let targets = self.alive_targets();
-        let (routes, unrouted, objective) = match (&self.live, assign) {
+        let (routes, unrouted, objective) = match (&mut self.live, assign) {
             (Some(live), false) => {
                 let d = live.replan(&self.planner.triangulation, self.s, &agents, &targets, &keep);
                 (d.routes, d.unrouted, None)

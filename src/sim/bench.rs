@@ -1,0 +1,271 @@
+//! The pop-up event benchmark: one run that times the incremental event path (insertion, update,
+//! searches, routes) and planning the same state from scratch (`Planner::new` +
+//! `decide(Targeting::Keep)`), and checks that both give the same routes.
+//!
+//! # Scenario
+//!
+//! [`crate::generate::generate`] with `threats` threats, `uavs` UAVs and [`BENCH_TARGETS`]
+//! targets in a square region of side `BENCH_SPACING · sqrt(threats)` (a mean threat spacing of
+//! about [`BENCH_SPACING`]). UAV `i` is planned to target `i mod 10` from its start, then flown
+//! [`BENCH_FLOWN`] of its trajectory; that is the state before the event. The pop-up (strength 1)
+//! appears at the centre of the region, slightly off the lattice of round coordinates.
+//!
+//! Each event is timed on a fresh copy of the state [`BENCH_RUNS`] times (median); the
+//! from-scratch plan once.
+
+use crate::decide::{Agent, Targeting};
+use crate::generate::{GenerateParams, generate};
+use crate::geom::{Pose, Vec2};
+use crate::graph::GraphParams;
+use crate::plan::Planner;
+use crate::scenario::Threat;
+use crate::sim::live::{LiveGraph, ReplanStats};
+use std::fmt;
+use std::time::Instant;
+
+/// Number of targets of the benchmark scenario.
+pub const BENCH_TARGETS: usize = 10;
+/// Mean threat spacing the region is sized for (m).
+pub const BENCH_SPACING: f64 = 300.0;
+/// Fraction of its t = 0 trajectory every UAV has flown before the pop-up.
+pub const BENCH_FLOWN: f64 = 0.3;
+/// Timed repetitions of the incremental event (the median is reported).
+pub const BENCH_RUNS: usize = 3;
+
+/// Stage times of one incremental pop-up event (s).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EventTimes {
+    /// `Planner::insert_threat`: triangulation insertion and field insertion.
+    pub insert: f64,
+    /// `LiveGraph::update`.
+    pub update: f64,
+    /// Path searches of the replan (including `J_max`/`L_max` and reference repair).
+    pub searches: f64,
+    /// Route building (waypoint headings, trajectories, quality, keep-out).
+    pub routes: f64,
+    /// The whole event.
+    pub total: f64,
+}
+
+/// Stage times of planning the same state from scratch (s).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ScratchTimes {
+    /// Triangulation build.
+    pub triangulation: f64,
+    /// Field build and evaluations.
+    pub field: f64,
+    /// Graph build (without field evaluations).
+    pub graph: f64,
+    /// All searches.
+    pub paths: f64,
+    /// Trajectories (route building).
+    pub routes: f64,
+    /// The whole from-scratch plan.
+    pub total: f64,
+}
+
+/// The figures of one [`event_bench`] run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EventBenchReport {
+    /// Threats before the pop-up.
+    pub threats: usize,
+    /// UAVs (all flying).
+    pub uavs: usize,
+    /// Targets.
+    pub targets: usize,
+    /// Generator seed.
+    pub seed: u64,
+    /// Side of the square region (m).
+    pub side: f64,
+    /// Rayon threads.
+    pub threads: usize,
+    /// Seeding the incremental state from the t = 0 decision (`LiveGraph::from_graph`), once per
+    /// mission, not part of the event (s).
+    pub seed_live: f64,
+    /// The incremental event (median of [`BENCH_RUNS`]).
+    pub event: EventTimes,
+    /// The same state from scratch.
+    pub scratch: ScratchTimes,
+    /// Routes whose waypoints differ from the from-scratch routes (beyond 1e-9 m).
+    pub differing_routes: usize,
+    /// Of those, how many have path weights within 1e-9 relative (a tie SPEC §3 allows).
+    pub tied_routes: usize,
+    /// Search figures of the last incremental replan.
+    pub stats: ReplanStats,
+}
+
+impl EventBenchReport {
+    /// From-scratch time over event time.
+    pub fn speedup(&self) -> f64 {
+        self.scratch.total / self.event.total
+    }
+}
+
+fn ms(s: f64) -> f64 {
+    1e3 * s
+}
+
+impl fmt::Display for EventBenchReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (e, s) = (&self.event, &self.scratch);
+        writeln!(
+            f,
+            "pop-up event: {} threats, {} UAVs, {} targets, region {:.0} m square, seed {}, {} threads",
+            self.threats, self.uavs, self.targets, self.side, self.seed, self.threads
+        )?;
+        writeln!(f, "  incremental (median of {BENCH_RUNS})    from scratch")?;
+        writeln!(f, "    insert   {:>9.2} ms        triangulation {:>9.2} ms", ms(e.insert), ms(s.triangulation))?;
+        writeln!(f, "    update   {:>9.2} ms        field         {:>9.2} ms", ms(e.update), ms(s.field))?;
+        writeln!(f, "    searches {:>9.2} ms        graph         {:>9.2} ms", ms(e.searches), ms(s.graph))?;
+        writeln!(f, "    routes   {:>9.2} ms        paths         {:>9.2} ms", ms(e.routes), ms(s.paths))?;
+        writeln!(f, "                                 routes        {:>9.2} ms", ms(s.routes))?;
+        writeln!(f, "    total    {:>9.2} ms        total         {:>9.2} ms", ms(e.total), ms(s.total))?;
+        writeln!(
+            f,
+            "  speed-up {:.1}x; seeding the live state (graph copy, reference distances) once per mission: {:.1} ms",
+            self.speedup(),
+            ms(self.seed_live)
+        )?;
+        writeln!(
+            f,
+            "  searches: {} nodes settled, {} fresh midpoints, {} references rebuilt, potential scale {:.6}",
+            self.stats.settled, self.stats.fresh_nodes, self.stats.rebuilt, self.stats.min_scale
+        )?;
+        write!(
+            f,
+            "  routes differing from scratch: {} of {} ({} of them exact ties within 1e-9)",
+            self.differing_routes, self.uavs, self.tied_routes
+        )
+    }
+}
+
+/// Why the benchmark could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// The generator refused.
+    #[error(transparent)]
+    Generate(#[from] crate::generate::GenerateError),
+    /// Planning failed.
+    #[error(transparent)]
+    Sim(#[from] crate::sim::SimError),
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Time one pop-up event at `threats` threats and `uavs` UAVs (see the module docs).
+pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchReport, BenchError> {
+    let side = BENCH_SPACING * (threats.max(1) as f64).sqrt();
+    let p = GenerateParams {
+        uavs,
+        targets: BENCH_TARGETS,
+        threats,
+        popups: 0,
+        seed,
+        size: Vec2::new(side, side),
+        ..GenerateParams::default()
+    };
+    let scenario = generate(&p)?;
+    let mut planner = Planner::for_scenario(&scenario).map_err(crate::sim::SimError::from)?;
+    let targets: Vec<usize> = (0..scenario.targets.len()).collect();
+    let keep: Vec<usize> = (0..uavs).map(|i| i % scenario.targets.len()).collect();
+    let start: Vec<Agent> =
+        scenario.uavs.iter().enumerate().map(|(i, u)| Agent { uav: i, pose: Pose::new(u.position, u.heading) }).collect();
+    let d0 = planner.decide(&scenario, &start, &targets, Targeting::Keep(&keep)).map_err(crate::sim::SimError::from)?;
+    let clock = Instant::now();
+    let mut live = LiveGraph::from_graph(&planner.triangulation, planner.params, &d0.paths.graph);
+    let goals: Vec<Vec2> = scenario.targets.iter().map(|t| t.position).collect();
+    live.prepare(&planner.triangulation, &goals);
+    let seed_live = clock.elapsed().as_secs_f64();
+    // Fly every routed UAV part of its trajectory.
+    let mut agents = start.clone();
+    for r in &d0.routes {
+        agents[r.uav].pose = r.trajectory.pose_at(BENCH_FLOWN * r.trajectory.length());
+    }
+    let centre = scenario.region.min + scenario.region.size() * 0.5;
+    let popup = Threat { position: centre + Vec2::new(13.7, -21.1), strength: 1.0 };
+
+    let mut runs: Vec<EventTimes> = Vec::with_capacity(BENCH_RUNS);
+    let mut last = None;
+    for _ in 0..BENCH_RUNS {
+        let (mut planner, mut live) = (planner.clone(), live.clone());
+        let clock = Instant::now();
+        planner.insert_threat(popup).map_err(crate::sim::SimError::from)?;
+        let insert = clock.elapsed().as_secs_f64();
+        let c = Instant::now();
+        live.update(&planner.triangulation, &planner.field, popup);
+        let update = c.elapsed().as_secs_f64();
+        let d = live.replan(&planner.triangulation, &scenario, &agents, &targets, &keep);
+        let total = clock.elapsed().as_secs_f64();
+        runs.push(EventTimes { insert, update, searches: d.searches_s, routes: d.routes_s, total });
+        last = Some(d);
+    }
+    let m = |f: fn(&EventTimes) -> f64| median(runs.iter().map(f).collect());
+    let event = EventTimes {
+        insert: m(|t| t.insert),
+        update: m(|t| t.update),
+        searches: m(|t| t.searches),
+        routes: m(|t| t.routes),
+        total: m(|t| t.total),
+    };
+    let live_d = last.expect("BENCH_RUNS > 0");
+
+    // The same state from scratch.
+    let mut all = scenario.threats.clone();
+    all.push(popup);
+    let clock = Instant::now();
+    let params = GraphParams::new(scenario.weights, &scenario.planner);
+    let mut fresh = Planner::new(scenario.region, params, &all).map_err(crate::sim::SimError::from)?;
+    let d = fresh.decide(&scenario, &agents, &targets, Targeting::Keep(&keep)).map_err(crate::sim::SimError::from)?;
+    let total = clock.elapsed().as_secs_f64();
+    let t = d.timings;
+    let scratch = ScratchTimes {
+        triangulation: t.triangulation,
+        field: t.threat_field,
+        graph: t.graph,
+        paths: t.paths,
+        routes: t.trajectories,
+        total,
+    };
+
+    // Equivalence.
+    let mut differing_routes = 0;
+    let mut tied_routes = 0;
+    for (i, a) in d.routes.iter().enumerate() {
+        let Some(b) = live_d.routes.iter().find(|r| r.uav == a.uav) else {
+            differing_routes += 1;
+            continue;
+        };
+        let same = a.waypoints.len() == b.waypoints.len()
+            && a.waypoints.iter().zip(&b.waypoints).all(|(p, q)| p.position.dist(q.position) <= 1e-9);
+        if !same {
+            differing_routes += 1;
+            let col = targets.iter().position(|&t| t == a.target).expect("kept target");
+            let w = d.paths.path(i, col).map(|p| p.weight);
+            let lw = live_d.weights.iter().find(|(u, _)| *u == a.uav).map(|&(_, w)| w);
+            if let (Some(w), Some(lw)) = (w, lw) {
+                if (w - lw).abs() <= 1e-9 * w.abs().max(lw.abs()) {
+                    tied_routes += 1;
+                }
+            }
+        }
+    }
+    differing_routes += live_d.routes.len().saturating_sub(d.routes.len());
+
+    Ok(EventBenchReport {
+        threats,
+        uavs,
+        targets: scenario.targets.len(),
+        seed,
+        side,
+        threads: rayon::current_num_threads(),
+        seed_live,
+        event,
+        scratch,
+        differing_routes,
+        tied_routes,
+        stats: live_d.stats,
+    })
+}
