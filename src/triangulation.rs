@@ -412,6 +412,46 @@ impl Triangulation {
         out.dedup();
     }
 
+    /// A straight walk from `a`, strictly inside triangle `t0`, to `b`: appends to `out` every
+    /// triangle the segment meets, in order, and returns the one strictly containing `b`; `O(k)`
+    /// for `k` triangles met, no point location. In the non-degenerate case that is the set
+    /// [`Self::triangles_crossed`] gives. Returns `None` (with `out` partly filled) when the walk
+    /// cannot decide cheaply: `a` or `b` not strictly inside a triangle, the segment through a
+    /// vertex, or leaving the triangulation; callers then use [`Self::triangles_crossed`].
+    pub fn walk_segment(&self, t0: usize, a: Vec2, b: Vec2, out: &mut Vec<usize>) -> Option<usize> {
+        use crate::geom::orient;
+        let [x, y, z] = self.triangle_positions(t0);
+        if !(orient(x, y, a) > 0.0 && orient(y, z, a) > 0.0 && orient(z, x, a) > 0.0) {
+            return None;
+        }
+        let mut t = t0;
+        for _ in 0..=self.num_triangles() {
+            out.push(t);
+            let v = self.triangle_positions(t);
+            let ob = [orient(v[0], v[1], b), orient(v[1], v[2], b), orient(v[2], v[0], b)];
+            if ob.iter().all(|&o| o > 0.0) {
+                return Some(t);
+            }
+            if ob.iter().all(|&o| o >= 0.0) {
+                return None; // b on the boundary of t.
+            }
+            let o = [orient(a, b, v[0]), orient(a, b, v[1]), orient(a, b, v[2])];
+            if o.contains(&0.0) {
+                return None; // Through a vertex, or along an edge.
+            }
+            // Triangles are counter-clockwise: the segment leaves through the edge from a vertex
+            // right of it to one left of it (edge k joins vertices k and k + 1).
+            let k = (0..3).find(|&k| o[k] < 0.0 && o[(k + 1) % 3] > 0.0)?;
+            let [p, q] = self.topo.edge_tris[self.topo.tri_edges[t][k] as usize];
+            let next = if p as usize == t { q } else { p };
+            if next == NONE {
+                return None;
+            }
+            t = next as usize;
+        }
+        None
+    }
+
     /// The triangles sharing an edge with triangle `t`.
     pub fn neighbours(&self, t: usize) -> impl Iterator<Item = usize> + '_ {
         self.topo.tri_edges[t].iter().flat_map(move |&e| self.topo.edge_tris[e as usize]).filter(move |&u| u != NONE && u as usize != t).map(|u| u as usize)
@@ -603,6 +643,33 @@ mod tests {
         }
         assert!(patched > 300, "most insertions patch ({patched})");
         t.check().unwrap();
+    }
+
+    proptest! {
+        #![proptest_config(Config { cases: 200, rng_seed: RngSeed::Fixed(9), failure_persistence: None, ..Config::default() })]
+
+        /// The straight walk meets exactly the triangles `triangles_crossed` finds, and ends in
+        /// the triangle holding the end point, whenever it decides.
+        #[test]
+        fn walk_segment_equals_triangles_crossed(bulk in prop::collection::vec(point(), 0..60),
+                                                 segs in prop::collection::vec((point(), point()), 1..20)) {
+            let t = Triangulation::new(&region(), &threats(&bulk)).unwrap();
+            let mut decided = 0;
+            for &((ax, ay), (bx, by)) in &segs {
+                let (a, b) = (Vec2::new(ax * 0.999 + 0.3, ay * 0.999 + 0.2), Vec2::new(bx * 0.998 + 0.7, by * 0.997 + 0.9));
+                let Location::Face(t0) = t.locate(a) else { continue };
+                let mut walked = Vec::new();
+                let Some(end) = t.walk_segment(t0, a, b, &mut walked) else { continue };
+                decided += 1;
+                prop_assert_eq!(t.locate(b), Location::Face(end));
+                walked.sort_unstable();
+                walked.dedup();
+                let mut want = Vec::new();
+                t.triangles_crossed(a, b, &mut want);
+                prop_assert_eq!(walked, want);
+            }
+            let _ = decided;
+        }
     }
 
     /// The global criterion, exactly: no vertex strictly inside any triangle's circumcircle.
