@@ -98,10 +98,10 @@ pub fn keep_out(
     // (a piece outside a triangle has length exactly 0 in it) instead of every piece.
     let mut met: Vec<(usize, usize)> = Vec::new();
     let mut buf = Vec::new();
+    let mut hint: Option<(Vec2, usize)> = None;
     for (k, p) in traj.pieces().iter().enumerate() {
         if p.curvature == 0.0 || p.length == 0.0 {
-            buf.clear();
-            tri.triangles_crossed(p.start, p.end().position, &mut buf);
+            crossed(tri, p.start, p.end().position, &mut hint, &mut buf);
             met.extend(buf.iter().map(|&t| (t, k)));
         } else {
             let r = 1.0 / p.curvature.abs();
@@ -111,8 +111,7 @@ pub fn keep_out(
             let mut arc_tris: Vec<usize> = Vec::new();
             for i in 1..=n {
                 let b = p.pose_at(p.length * i as f64 / n as f64).position;
-                buf.clear();
-                tri.triangles_crossed(a, b, &mut buf);
+                crossed(tri, a, b, &mut hint, &mut buf);
                 arc_tris.extend_from_slice(&buf);
                 a = b;
             }
@@ -126,13 +125,24 @@ pub fn keep_out(
     met.dedup();
 
     let pieces = traj.pieces();
-    // Pieces in order, as `Trajectory::length_inside_triangle` sums them (`+ 0.0`: an empty f64
-    // sum is -0.0).
+    let boxes: Vec<[f64; 4]> = pieces.iter().map(piece_box).collect();
+    // Pieces in order, as `Trajectory::length_inside_triangle` sums them, skipping those whose
+    // box (widened by BOX_MARGIN) misses the triangle's: their length inside is exactly 0 (`+ 0.0`:
+    // an empty f64 sum is -0.0).
     let inside = |t: usize| {
         let [a, b, c] = tri.triangle_positions(t);
+        let tb = [a.x.min(b.x).min(c.x), a.y.min(b.y).min(c.y), a.x.max(b.x).max(c.x), a.y.max(b.y).max(c.y)];
         let lo = met.partition_point(|&(u, _)| u < t);
         let hi = met.partition_point(|&(u, _)| u <= t);
-        met[lo..hi].iter().map(|&(_, k)| pieces[k].length_inside_triangle(a, b, c)).sum::<f64>() + 0.0
+        met[lo..hi]
+            .iter()
+            .filter(|&&(_, k)| {
+                let pb = &boxes[k];
+                pb[0] <= tb[2] && tb[0] <= pb[2] && pb[1] <= tb[3] && tb[1] <= pb[3]
+            })
+            .map(|&(_, k)| pieces[k].length_inside_triangle(a, b, c))
+            .sum::<f64>()
+            + 0.0
     };
     let mut met_tris: Vec<usize> = met.iter().map(|&(t, _)| t).collect();
     met_tris.dedup();
@@ -140,6 +150,52 @@ pub fn keep_out(
     let no_fly_length = met_tris.iter().filter(|&&t| no_fly[t]).map(|&t| inside(t)).sum::<f64>() + 0.0;
     let in_corridor: f64 = corridor.iter().map(|&t| inside(t)).sum();
     KeepOut { no_fly_length, outside_corridor_length: (traj.length() - in_corridor).max(0.0), corridor }
+}
+
+/// Widening of a piece's bounding box (m): far above the rounding of the positions it bounds.
+const BOX_MARGIN: f64 = 1e-6;
+
+/// A box `[x_min, y_min, x_max, y_max]` (m) holding every point of the piece: its end points' box
+/// for a line; for an arc, the box of the points within `length / 2` of its middle point,
+/// clipped to its circle's box.
+fn piece_box(p: &crate::trajectory::Piece) -> [f64; 4] {
+    let m = BOX_MARGIN;
+    let e = p.end().position;
+    if p.curvature == 0.0 {
+        return [p.start.x.min(e.x) - m, p.start.y.min(e.y) - m, p.start.x.max(e.x) + m, p.start.y.max(e.y) + m];
+    }
+    let mid = p.pose_at(0.5 * p.length).position;
+    let h = 0.5 * p.length + m;
+    let r = 1.0 / p.curvature;
+    let c = Vec2::new(p.start.x - r * p.heading.sin(), p.start.y + r * p.heading.cos());
+    let ra = r.abs() + m;
+    [(mid.x - h).max(c.x - ra), (mid.y - h).max(c.y - ra), (mid.x + h).min(c.x + ra), (mid.y + h).min(c.y + ra)]
+}
+
+/// The triangles the segment `a`–`b` meets, sorted, into `buf`: what
+/// [`Triangulation::triangles_crossed`] gives, by a straight walk from the triangle of the
+/// previous segment's end (`hint`) when that decides, else by `triangles_crossed` itself.
+fn crossed(tri: &Triangulation, a: Vec2, b: Vec2, hint: &mut Option<(Vec2, usize)>, buf: &mut Vec<usize>) {
+    buf.clear();
+    if let Some((p, t)) = *hint {
+        // The triangle holding `a`: the hint's, or one short walk from the hint's point.
+        let ta = if p == a { Some(t) } else { tri.walk_segment(t, p, a, buf) };
+        buf.clear();
+        if let Some(ta) = ta {
+            if let Some(tb) = tri.walk_segment(ta, a, b, buf) {
+                buf.sort_unstable();
+                buf.dedup();
+                *hint = Some((b, tb));
+                return;
+            }
+        }
+        buf.clear();
+    }
+    tri.triangles_crossed(a, b, buf);
+    *hint = match tri.locate(b) {
+        crate::triangulation::Location::Face(t) => Some((b, t)),
+        _ => None,
+    };
 }
 
 /// The outcome of one decision.
