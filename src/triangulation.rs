@@ -610,7 +610,7 @@ mod tests {
     fn patched_topology_equals_a_rebuild_and_changed_lists_every_difference() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        let mut p = |rng: &mut rand_chacha::ChaCha8Rng| {
+        let p = |rng: &mut rand_chacha::ChaCha8Rng| {
             if rng.random::<f64>() < 0.3 {
                 // Lattice points: on edges, on vertices, cocircular.
                 Vec2::new(50.0 * rng.random_range(0..=20) as f64, 50.0 * rng.random_range(0..=16) as f64)

@@ -10,8 +10,9 @@
 //! [`BENCH_FLOWN`] of its trajectory; that is the state before the event. The pop-up (strength 1)
 //! appears at the centre of the region, slightly off the lattice of round coordinates.
 //!
-//! Each event is timed on a fresh copy of the state [`BENCH_RUNS`] times (median); the
-//! from-scratch plan once.
+//! [`BENCH_RUNS`] pop-ups appear one after the other near the centre, each an event timed on the
+//! evolving state (median reported, and the first); the from-scratch plan is of the state after
+//! the last one, timed once, and its routes are compared with the last event's.
 
 use crate::decide::{Agent, Targeting};
 use crate::generate::{GenerateParams, generate};
@@ -82,8 +83,10 @@ pub struct EventBenchReport {
     /// Seeding the incremental state from the t = 0 decision (`LiveGraph::from_graph`), once per
     /// mission, not part of the event (s).
     pub seed_live: f64,
-    /// The incremental event (median of [`BENCH_RUNS`]).
+    /// The incremental event (median of [`BENCH_RUNS`] successive pop-ups).
     pub event: EventTimes,
+    /// Total of the first of those events (s).
+    pub first_event: f64,
     /// The same state from scratch.
     pub scratch: ScratchTimes,
     /// Routes whose waypoints differ from the from-scratch routes (beyond 1e-9 m).
@@ -113,7 +116,7 @@ impl fmt::Display for EventBenchReport {
             "pop-up event: {} threats, {} UAVs, {} targets, region {:.0} m square, seed {}, {} threads",
             self.threats, self.uavs, self.targets, self.side, self.seed, self.threads
         )?;
-        writeln!(f, "  incremental (median of {BENCH_RUNS})    from scratch")?;
+        writeln!(f, "  incremental (median of {BENCH_RUNS} successive)  from scratch (state after the last)")?;
         writeln!(f, "    insert   {:>9.2} ms        triangulation {:>9.2} ms", ms(e.insert), ms(s.triangulation))?;
         writeln!(f, "    update   {:>9.2} ms        field         {:>9.2} ms", ms(e.update), ms(s.field))?;
         writeln!(f, "    searches {:>9.2} ms        graph         {:>9.2} ms", ms(e.searches), ms(s.graph))?;
@@ -122,8 +125,9 @@ impl fmt::Display for EventBenchReport {
         writeln!(f, "    total    {:>9.2} ms        total         {:>9.2} ms", ms(e.total), ms(s.total))?;
         writeln!(
             f,
-            "  speed-up {:.1}x; seeding the live state (graph copy, reference distances) once per mission: {:.1} ms",
+            "  speed-up {:.1}x; first event {:.1} ms; seeding the live state (graph copy, reference distances) once per mission: {:.1} ms",
             self.speedup(),
+            ms(self.first_event),
             ms(self.seed_live)
         )?;
         writeln!(
@@ -185,12 +189,15 @@ pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchR
         agents[r.uav].pose = r.trajectory.pose_at(BENCH_FLOWN * r.trajectory.length());
     }
     let centre = scenario.region.min + scenario.region.size() * 0.5;
-    let popup = Threat { position: centre + Vec2::new(13.7, -21.1), strength: 1.0 };
+    let popups: Vec<Threat> = (0..BENCH_RUNS)
+        .map(|k| Threat { position: centre + Vec2::new(13.7 + 211.3 * k as f64, -21.1 + 97.9 * k as f64), strength: 1.0 })
+        .collect();
 
+    // Successive pop-ups on one state, as in a mission (the first also pays the growth of the
+    // arrays copied with their exact length at seeding).
     let mut runs: Vec<EventTimes> = Vec::with_capacity(BENCH_RUNS);
     let mut last = None;
-    for _ in 0..BENCH_RUNS {
-        let (mut planner, mut live) = (planner.clone(), live.clone());
+    for &popup in &popups {
         let clock = Instant::now();
         planner.insert_threat(popup).map_err(crate::sim::SimError::from)?;
         let insert = clock.elapsed().as_secs_f64();
@@ -202,6 +209,7 @@ pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchR
         runs.push(EventTimes { insert, update, searches: d.searches_s, routes: d.routes_s, total });
         last = Some(d);
     }
+    let first_event = runs[0].total;
     let m = |f: fn(&EventTimes) -> f64| median(runs.iter().map(f).collect());
     let event = EventTimes {
         insert: m(|t| t.insert),
@@ -214,7 +222,7 @@ pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchR
 
     // The same state from scratch.
     let mut all = scenario.threats.clone();
-    all.push(popup);
+    all.extend_from_slice(&popups);
     let clock = Instant::now();
     let params = GraphParams::new(scenario.weights, &scenario.planner);
     let mut fresh = Planner::new(scenario.region, params, &all).map_err(crate::sim::SimError::from)?;
@@ -263,6 +271,7 @@ pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchR
         threads: rayon::current_num_threads(),
         seed_live,
         event,
+        first_event,
         scratch,
         differing_routes,
         tied_routes,
