@@ -59,7 +59,8 @@ pub struct Route {
 }
 
 /// The keep-out question: does the flown curve stay where the path planner said it was safe?
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+/// `Default`: not measured yet.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct KeepOut {
     /// Length of the trajectory inside no-fly triangles (m).
     pub no_fly_length: f64,
@@ -272,8 +273,9 @@ pub fn plan_mission(s: &Scenario, solver: Solver) -> Result<MissionPlan, DecideE
 }
 
 /// Build one UAV's route along a path given as the triangulation edges of its waypoints (SPEC §5):
-/// waypoint headings, trajectory, quality and keep-out figures. Shared by [`Planner::decide`] and
-/// the simulation's incremental replans, so both make routes the same way.
+/// waypoint headings and trajectory, and with `figures` also its quality and keep-out figures
+/// ([`measure_route`]). Shared by [`Planner::decide`] and the simulation's incremental replans,
+/// so both make routes the same way.
 #[allow(clippy::too_many_arguments)]
 pub fn build_route(
     tri: &Triangulation,
@@ -284,6 +286,7 @@ pub fn build_route(
     mids: &[usize],
     start_tris: &[usize],
     goal_tris: &[usize],
+    figures: bool,
 ) -> Route {
     let goal = scenario.targets[target].position;
     let marks: Vec<(Vec2, [Vec2; 2])> = mids
@@ -297,9 +300,38 @@ pub fn build_route(
     let waypoints = trajectory::waypoint_headings(&marks, goal);
     let r_min = scenario.uavs[agent.uav].min_turn_radius;
     let traj = Trajectory::generate(agent.pose, &waypoints, goal, r_min);
-    let quality = trajectory::quality(agent.pose, &waypoints, goal, r_min, &traj);
-    let keep_out = keep_out(tri, no_fly, start_tris, mids, goal_tris, &traj);
-    Route { uav: agent.uav, target, waypoints, trajectory: traj, quality, keep_out }
+    let mut route = Route {
+        uav: agent.uav,
+        target,
+        waypoints,
+        trajectory: traj,
+        quality: Quality::default(),
+        keep_out: KeepOut::default(),
+    };
+    if figures {
+        measure_route(&mut route, tri, no_fly, scenario, agent, mids, start_tris, goal_tris);
+    }
+    route
+}
+
+/// Fill a route's report figures: its [`Quality`] against the Dubins chain and its [`KeepOut`]
+/// lengths. They describe the trajectory and decide nothing, so a caller on a latency budget (the
+/// simulation's event path) may build trajectories first and measure them after.
+#[allow(clippy::too_many_arguments)]
+pub fn measure_route(
+    route: &mut Route,
+    tri: &Triangulation,
+    no_fly: &[bool],
+    scenario: &Scenario,
+    agent: &Agent,
+    mids: &[usize],
+    start_tris: &[usize],
+    goal_tris: &[usize],
+) {
+    let goal = scenario.targets[route.target].position;
+    let r_min = scenario.uavs[agent.uav].min_turn_radius;
+    route.quality = trajectory::quality(agent.pose, &route.waypoints, goal, r_min, &route.trajectory);
+    route.keep_out = keep_out(tri, no_fly, start_tris, mids, goal_tris, &route.trajectory);
 }
 
 impl Planner {
@@ -369,6 +401,7 @@ impl Planner {
                     &mids,
                     &graph.start_triangles[i],
                     &graph.target_triangles[col],
+                    true,
                 ))
             })
             .collect();

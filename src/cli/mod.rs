@@ -128,6 +128,18 @@ enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// One pop-up event with every UAV in flight: incremental replanning against planning the
+    /// same state from scratch. --sweep: the growth with threats and UAVs.
+    Sim {
+        #[arg(long, default_value_t = 100_000)]
+        threats: usize,
+        #[arg(long, default_value_t = 100)]
+        uavs: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long)]
+        sweep: bool,
+    },
     /// Exact assignment against brute force on real plans' costs, and the pattern table.
     Assign {
         #[arg(long, default_value_t = 1000)]
@@ -291,6 +303,18 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                     None => load(None)?,
                 };
                 bench::trajectory(&s).map_err(Failure::Internal)
+            }
+            BenchCommand::Sim { threats, uavs, seed, sweep } => {
+                let cases: Vec<(usize, usize)> = if sweep {
+                    vec![(10_000, 100), (30_000, 100), (100_000, 100), (100_000, 10), (100_000, 30)]
+                } else {
+                    vec![(threats, uavs)]
+                };
+                for (threats, uavs) in cases {
+                    let r = uavcoop::sim::bench::event_bench(threats, uavs, seed).map_err(|e| Failure::Internal(e.into()))?;
+                    println!("{r}");
+                }
+                Ok(())
             }
             BenchCommand::Assign { threats, seed } => {
                 let sizes = [(6, 4), (8, 5), (10, 4), (12, 4), (100, 10), (200, 10), (100, 20), (100, 30), (300, 30), (1000, 10)];

@@ -42,9 +42,13 @@ pub struct EventTimes {
     pub update: f64,
     /// Path searches of the replan (including `J_max`/`L_max` and reference repair).
     pub searches: f64,
-    /// Route building (waypoint headings, trajectories, quality, keep-out).
-    pub routes: f64,
-    /// The whole event.
+    /// Trajectory building (waypoint headings, Eq. 6–9 segments).
+    pub trajectories: f64,
+    /// The decision: insertion through trajectories, every UAV with its new trajectory.
+    pub decided: f64,
+    /// The routes' report figures (quality, keep-out), measured after the decision.
+    pub figures: f64,
+    /// The whole event, figures included.
     pub total: f64,
 }
 
@@ -120,13 +124,21 @@ impl fmt::Display for EventBenchReport {
         writeln!(f, "    insert   {:>9.2} ms        triangulation {:>9.2} ms", ms(e.insert), ms(s.triangulation))?;
         writeln!(f, "    update   {:>9.2} ms        field         {:>9.2} ms", ms(e.update), ms(s.field))?;
         writeln!(f, "    searches {:>9.2} ms        graph         {:>9.2} ms", ms(e.searches), ms(s.graph))?;
-        writeln!(f, "    routes   {:>9.2} ms        paths         {:>9.2} ms", ms(e.routes), ms(s.paths))?;
-        writeln!(f, "                                 routes        {:>9.2} ms", ms(s.routes))?;
+        writeln!(f, "    trajectories {:>5.2} ms        paths         {:>9.2} ms", ms(e.trajectories), ms(s.paths))?;
+        writeln!(f, "    = decided {:>6.2} ms        routes        {:>9.2} ms", ms(e.decided), ms(s.routes))?;
+        writeln!(f, "    figures  {:>9.2} ms", ms(e.figures))?;
         writeln!(f, "    total    {:>9.2} ms        total         {:>9.2} ms", ms(e.total), ms(s.total))?;
         writeln!(
             f,
-            "  speed-up {:.1}x; first event {:.1} ms; seeding the live state (graph copy, reference distances) once per mission: {:.1} ms",
-            self.speedup(),
+            "  every UAV has its new trajectory after {:.1} ms ({:.1}x faster than from scratch); with the routes' report figures (quality, keep-out) {:.1} ms ({:.1}x)",
+            ms(e.decided),
+            self.scratch.total / e.decided,
+            ms(e.total),
+            self.speedup()
+        )?;
+        writeln!(
+            f,
+            "  first event {:.1} ms; seeding the live state (graph copy, reference distances) once per mission: {:.1} ms",
             ms(self.first_event),
             ms(self.seed_live)
         )?;
@@ -206,7 +218,8 @@ pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchR
         let update = c.elapsed().as_secs_f64();
         let d = live.replan(&planner.triangulation, &scenario, &agents, &targets, &keep);
         let total = clock.elapsed().as_secs_f64();
-        runs.push(EventTimes { insert, update, searches: d.searches_s, routes: d.routes_s, total });
+        let decided = total - d.figures_s;
+        runs.push(EventTimes { insert, update, searches: d.searches_s, trajectories: d.trajectories_s, decided, figures: d.figures_s, total });
         last = Some(d);
     }
     let first_event = runs[0].total;
@@ -215,7 +228,9 @@ pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchR
         insert: m(|t| t.insert),
         update: m(|t| t.update),
         searches: m(|t| t.searches),
-        routes: m(|t| t.routes),
+        trajectories: m(|t| t.trajectories),
+        decided: m(|t| t.decided),
+        figures: m(|t| t.figures),
         total: m(|t| t.total),
     };
     let live_d = last.expect("BENCH_RUNS > 0");

@@ -74,7 +74,7 @@
 //! mission) and ~400 ms route building ([`build_route`]: trajectory, quality and keep-out, ~8 ms
 //! of CPU per route), against ~5.8 s from scratch; before, the A* searches alone took ~11 s.
 
-use crate::decide::{Agent, Route, build_route};
+use crate::decide::{Agent, Route, build_route, measure_route};
 use crate::field::{Exceedance, ThreatField};
 use crate::geom::Vec2;
 use crate::graph::{Graph, GraphParams};
@@ -169,8 +169,10 @@ pub struct LiveDecision {
     pub weights: Vec<(usize, f64)>,
     /// Wall time of the searches, with the `J_max` and `L_max` scans and the potentials (s).
     pub searches_s: f64,
-    /// Wall time of route building (s).
-    pub routes_s: f64,
+    /// Wall time of building the trajectories (waypoint headings, Eq. 6–9 segments) (s).
+    pub trajectories_s: f64,
+    /// Wall time of the routes' report figures (quality, keep-out) (s).
+    pub figures_s: f64,
     /// Search figures.
     pub stats: ReplanStats,
 }
@@ -514,17 +516,28 @@ impl LiveGraph {
         stats.settled = found.iter().flatten().map(|f| f.3).sum();
         let searches_s = clock.elapsed().as_secs_f64();
 
+        // Trajectories first (the decision), then their report figures (quality, keep-out).
         let clock = Instant::now();
         let no_fly = &self.tri_no_fly;
-        let planned: Vec<Option<(Route, f64)>> = agents
+        let mut planned: Vec<Option<(Route, f64)>> = agents
             .par_iter()
             .zip(starts.par_iter())
             .zip(found.par_iter())
             .map(|((agent, st), f)| {
                 let (col, mids, w, _) = f.as_ref()?;
-                Some((build_route(tri, no_fly, scenario, agent, targets[*col], mids, st, &goals[*col]), *w))
+                Some((build_route(tri, no_fly, scenario, agent, targets[*col], mids, st, &goals[*col], false), *w))
             })
             .collect();
+        let trajectories_s = clock.elapsed().as_secs_f64();
+        let clock = Instant::now();
+        planned.par_iter_mut().zip(agents.par_iter()).zip(starts.par_iter()).zip(found.par_iter()).for_each(
+            |(((r, agent), st), f)| {
+                if let (Some((route, _)), Some((col, mids, _, _))) = (r.as_mut(), f.as_ref()) {
+                    measure_route(route, tri, no_fly, scenario, agent, mids, st, &goals[*col]);
+                }
+            },
+        );
+        let figures_s = clock.elapsed().as_secs_f64();
         let mut routes = Vec::with_capacity(agents.len());
         let mut weights = Vec::with_capacity(agents.len());
         let mut unrouted = Vec::new();
@@ -540,7 +553,7 @@ impl LiveGraph {
         if stats.min_scale == f64::INFINITY {
             stats.min_scale = 1.0;
         }
-        LiveDecision { routes, unrouted, j_max, l_max, weights, searches_s, routes_s: clock.elapsed().as_secs_f64(), stats }
+        LiveDecision { routes, unrouted, j_max, l_max, weights, searches_s, trajectories_s, figures_s, stats }
     }
 
     /// Repair reference `rf` to the current state (see the module docs): rescale it, then one

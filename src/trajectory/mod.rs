@@ -768,7 +768,8 @@ impl ConstructionCounts {
 }
 
 /// How close a trajectory is to the shortest curvature-bounded chain through the same poses.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// `Default`: not measured yet (all zero).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Quality {
     /// Length of the trajectory (m).
     pub length: f64,
