@@ -1,7 +1,7 @@
 //! Exact sensor-crossing times on lines and arcs (SPEC §6: a pop-up threat without a `time` is
 //! detected at the first instant a flying UAV's distance to it equals its `sensor_range`).
 //!
-//! A trajectory piece is a line or a circular arc ([`PieceGeom`]); the first arc length at which
+//! A trajectory [`Piece`] is a line or a circular arc; the first arc length at which
 //! it comes within a distance `R` of a point `c` has a closed form on both:
 //! - **line** `p(s) = p0 + s u`: `|p0 − c + s u|² = R²` is a quadratic in `s`; the entry is its
 //!   smaller root (computed in the cancellation-free form `q = −(b + sign(b)√disc)`, roots `q`
@@ -17,46 +17,37 @@
 //! the residual and stay in the interval: this keeps very large arcs (tiny curvature, where `q`
 //! is close to 1) accurate to well below a micrometre.
 
-use crate::geom::{Pose, Vec2, mod2pi, wrap_angle};
+use crate::geom::{Vec2, mod2pi, wrap_angle};
+use crate::trajectory::Piece;
 
 /// Newton steps that polish a closed-form crossing.
 pub const POLISH_STEPS: usize = 3;
 
-/// The geometry of one trajectory piece: a line (`curvature = 0`) or an arc.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PieceGeom {
-    /// Where the piece begins (m).
-    pub start: Vec2,
-    /// Heading where it begins (rad).
-    pub heading: f64,
-    /// Arc length (m).
-    pub length: f64,
-    /// Signed curvature (1/m), > 0 turning towards +psi.
-    pub curvature: f64,
-}
-
-#[inline]
-fn sinc(x: f64) -> f64 {
-    if x == 0.0 { 1.0 } else { x.sin() / x }
-}
-
-impl PieceGeom {
-    /// Exact pose at arc length `s` (m) from the piece's start: the chord form
-    /// `p0 + s sinc(κs/2) (cos, sin)(ψ0 + κs/2)`, exact for a line and accurate for a nearly
-    /// straight arc.
-    #[inline]
-    pub fn pose_at(&self, s: f64) -> Pose {
-        let half = 0.5 * self.curvature * s;
-        let chord = s * sinc(half);
-        Pose::new(
-            self.start + Vec2::from_heading(self.heading + half) * chord,
-            wrap_angle(self.heading + self.curvature * s),
-        )
-    }
-
+/// Sensor-crossing queries on a trajectory [`Piece`].
+pub trait SensorCrossing {
     /// The first arc length `s` in `[from, length]` (m) at which the piece is within distance
     /// `range` (m) of `c`: `from` itself if it already is, `None` if it never gets that close.
-    pub fn first_within(&self, c: Vec2, range: f64, from: f64) -> Option<f64> {
+    fn first_within(&self, c: Vec2, range: f64, from: f64) -> Option<f64>;
+}
+
+impl SensorCrossing for Piece {
+    fn first_within(&self, c: Vec2, range: f64, from: f64) -> Option<f64> {
+        Crossing(self).first_within(c, range, from)
+    }
+}
+
+/// The piece seen by the crossing computations: its fields and its exact `pose_at` by deref.
+struct Crossing<'a>(&'a Piece);
+
+impl std::ops::Deref for Crossing<'_> {
+    type Target = Piece;
+    fn deref(&self) -> &Piece {
+        self.0
+    }
+}
+
+impl Crossing<'_> {
+    fn first_within(&self, c: Vec2, range: f64, from: f64) -> Option<f64> {
         if !(from <= self.length) {
             return None;
         }
@@ -137,15 +128,21 @@ impl PieceGeom {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geom::Pose;
+    use crate::trajectory::Construction;
 
-    fn brute(p: &PieceGeom, c: Vec2, r: f64, from: f64) -> Option<f64> {
+    fn piece(start: Vec2, heading: f64, length: f64, curvature: f64) -> Piece {
+        Piece::new(Pose::new(start, heading), length, curvature, Construction::Eq6)
+    }
+
+    fn brute(p: &Piece, c: Vec2, r: f64, from: f64) -> Option<f64> {
         let n = 200_000;
         (0..=n).map(|i| from + (p.length - from) * i as f64 / n as f64).find(|&s| p.pose_at(s).position.dist(c) <= r)
     }
 
     #[test]
     fn line_entry_is_the_geometric_crossing() {
-        let p = PieceGeom { start: Vec2::new(0.0, 0.0), heading: 0.0, length: 1000.0, curvature: 0.0 };
+        let p = piece(Vec2::new(0.0, 0.0), 0.0, 1000.0, 0.0);
         let s = p.first_within(Vec2::new(500.0, 300.0), 500.0, 0.0).unwrap();
         assert!((s - 100.0).abs() < 1e-9, "{s}");
         assert_eq!(p.first_within(Vec2::new(500.0, 600.0), 500.0, 0.0), None);
@@ -161,7 +158,7 @@ mod tests {
         for &k in &[0.0, 0.01, -0.004, 1e-6, -1e-7, 0.02, -0.009] {
             for &(psi, frac, off, r) in &[(0.3, 0.6, 0.5, 60.0), (-1.0, 0.3, -0.9, 90.0), (2.0, 0.8, 0.0, 20.0), (0.0, 0.5, 1.5, 40.0)] {
                 let length = 1000.0f64.min(5.0 / f64::abs(k));
-                let p = PieceGeom { start: Vec2::new(10.0, -20.0), heading: psi, length, curvature: k };
+                let p = piece(Vec2::new(10.0, -20.0), psi, length, k);
                 let at = p.pose_at(frac * length);
                 let c = at.position + Vec2::from_heading(at.heading).perp() * (off * r);
                 let got = p.first_within(c, r, 0.0);

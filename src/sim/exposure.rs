@@ -8,7 +8,7 @@
 //! estimate). `J` is smooth away from the threats (a UAV never flies through one: waypoints are
 //! midpoints), so the rule converges fast; near a close pass the bisection concentrates there.
 
-use super::crossing::PieceGeom;
+use crate::trajectory::Piece;
 use crate::field::ThreatField;
 
 /// Relative tolerance of every exposure integral.
@@ -104,7 +104,7 @@ pub fn integrate(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, rel_tol: f64, in
 
 /// `∫ J ds` (1/m³ · m, strength units) along `piece` from arc length `s0` to `s1` (m), to
 /// [`EXPOSURE_REL_TOL`]. Divide by the speed for `∫ J dt`.
-pub fn piece_exposure(field: &ThreatField, piece: &PieceGeom, s0: f64, s1: f64) -> f64 {
+pub fn piece_exposure(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> f64 {
     if field.is_empty() {
         return 0.0;
     }
@@ -131,7 +131,7 @@ mod tests {
     #[test]
     fn exposure_of_a_straight_pass_matches_the_closed_form() {
         let field = ThreatField::new(&[Threat { position: Vec2::new(500.0, 100.0), strength: 2.0 }]);
-        let line = PieceGeom { start: Vec2::new(0.0, 0.0), heading: 0.0, length: 1000.0, curvature: 0.0 };
+        let line = Piece::new(crate::geom::Pose::new(Vec2::new(0.0, 0.0), 0.0), 1000.0, 0.0, crate::trajectory::Construction::Eq6);
         // ∫_{-500}^{500} 2 / (x² + 100²)² dx, closed form of ∫ dx/(x²+a²)².
         let a: f64 = 100.0;
         let prim = |x: f64| x / (2.0 * a * a * (x * x + a * a)) + (x / a).atan() / (2.0 * a.powi(3));

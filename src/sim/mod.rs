@@ -64,9 +64,9 @@ use crate::decide::{Agent, DecideError, Decision, Route, Targeting};
 use crate::geom::Pose;
 use crate::plan::Planner;
 use crate::scenario::{Reassign, Scenario, Threat};
-use crate::trajectory::Trajectory;
+use crate::trajectory::{Piece, Trajectory};
 use crate::triangulation::TriangulationError;
-use crossing::PieceGeom;
+use crossing::SensorCrossing;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -282,7 +282,7 @@ struct Flight {
     trajectory: Trajectory,
     t0: f64,
     /// Piece geometry and start arc lengths (m), cached.
-    pieces: Vec<(f64, PieceGeom)>,
+    pieces: Vec<(f64, Piece)>,
 }
 
 impl Flight {
@@ -292,7 +292,7 @@ impl Flight {
             .pieces()
             .iter()
             .map(|p| {
-                let g = PieceGeom { start: p.start, heading: p.heading, length: p.length, curvature: p.curvature };
+                let g = *p;
                 let o = offset;
                 offset += p.length;
                 (o, g)
