@@ -19,12 +19,17 @@ use std::collections::BinaryHeap;
 /// Marks "no predecessor".
 const NO_PRED: u32 = u32::MAX;
 
+/// A label-setting search's heap entry: popped smallest `key` first, ties by node index (so the
+/// order, and with it every search result, is deterministic). Shared with the simulation's
+/// incremental searches.
 #[derive(Clone, Copy, Debug)]
-struct Entry {
-    dist: f64,
+pub(crate) struct Entry {
+    /// Distance from the source.
+    pub(crate) dist: f64,
     /// Priority (dist + heuristic); equal to `dist` for Dijkstra.
-    key: f64,
-    node: u32,
+    pub(crate) key: f64,
+    /// The node.
+    pub(crate) node: u32,
 }
 
 impl PartialEq for Entry {

@@ -75,13 +75,13 @@
 //! of CPU per route), against ~5.8 s from scratch; before, the A* searches alone took ~11 s.
 
 use crate::decide::{Agent, Route, build_route, measure_route};
+use crate::search::Entry;
 use crate::field::{Exceedance, ThreatField};
 use crate::geom::Vec2;
 use crate::graph::{Graph, GraphParams};
 use crate::scenario::{Scenario, Threat};
 use crate::triangulation::{Changed, NONE, Triangulation};
 use rayon::prelude::*;
-use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 use std::time::Instant;
 
@@ -692,28 +692,6 @@ struct Ctx<'a> {
     beta: f64,
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Entry {
-    key: f64,
-    dist: f64,
-    node: u32,
-}
-impl PartialEq for Entry {
-    fn eq(&self, o: &Self) -> bool {
-        self.cmp(o) == Ordering::Equal
-    }
-}
-impl Eq for Entry {}
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for Entry {
-    fn cmp(&self, o: &Self) -> Ordering {
-        o.key.total_cmp(&self.key).then_with(|| o.node.cmp(&self.node))
-    }
-}
 
 /// Reusable A* buffers (one per rayon job): sparse, as a search settles few nodes.
 #[derive(Default)]
