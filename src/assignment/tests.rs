@@ -146,7 +146,7 @@ fn random_problem(
     p_unreach: f64,
     grid: bool,
 ) -> Problem {
-    let mut draw = |rng: &mut ChaCha8Rng| {
+    let draw = |rng: &mut ChaCha8Rng| {
         if grid { rng.random_range(0..=4) as f64 * 0.25 } else { rng.random::<f64>() }
     };
     let costs = (0..n * m)
