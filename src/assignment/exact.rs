@@ -79,6 +79,8 @@ const PATIENCE: usize = 5;
 /// Initial subgradient step factor at the root and at other nodes (Polyak's `θ`).
 const THETA_ROOT: f64 = 2.0;
 const THETA_NODE: f64 = 0.5;
+/// The subgradient ascent stops once the step factor falls below this.
+const THETA_MIN: f64 = 1e-3;
 /// The root evaluates the flow of the relaxed solution's target set every this many
 /// iterations (the Lagrangian heuristic of the module docs).
 const HEURISTIC_EVERY: usize = 4;
@@ -265,9 +267,10 @@ struct Relax {
 
 impl Relax {
     /// `L(λ)` for the node given by `status` (module docs), `+∞` when the node is infeasible.
-    fn eval(&mut self, md: &Model, cost: &[f64], active: &[usize], status: &[u8], lam: &[f64]) -> f64 {
+    /// `ct` is the working cost matrix transposed to target-major order over the active UAVs
+    /// (`ct[j·na + q]`).
+    fn eval(&mut self, md: &Model, ct: &[f64], na: usize, status: &[u8], lam: &[f64]) -> f64 {
         let nt = md.nt;
-        let na = active.len();
         self.h.clear();
         self.h.resize(nt, f64::INFINITY);
         self.sel.resize(nt * na, 0);
@@ -285,7 +288,7 @@ impl Relax {
             if status[j] == OUT {
                 continue;
             }
-            let h = self.target_value(md, cost, active, lam, j);
+            let h = self.target_value(md, &ct[j * na..(j + 1) * na], lam, j);
             self.h[j] = h;
             if status[j] == IN {
                 if h == f64::INFINITY {
@@ -322,21 +325,19 @@ impl Relax {
     }
 
     /// `h_j(λ) = min_{m ≥ 1} (φ(m) + R_j(m))`, recording the chosen UAVs.
-    fn target_value(&mut self, md: &Model, cost: &[f64], active: &[usize], lam: &[f64], j: usize) -> f64 {
-        let nt = md.nt;
-        let na = active.len();
+    fn target_value(&mut self, md: &Model, col: &[f64], lam: &[f64], j: usize) -> f64 {
+        let na = col.len();
         let sel = &mut self.sel[j * na..(j + 1) * na];
         let mut count = 0;
         let mut neg = 0.0;
         self.cand.clear();
         let mut min_pos = (f64::INFINITY, u32::MAX);
         let wide = if na >= 2 { md.drop[2] } else { 0.0 };
-        for (q, &i) in active.iter().enumerate() {
-            let c = cost[i * nt + j];
+        for (q, (&c, &l)) in col.iter().zip(lam).enumerate() {
             if c == f64::INFINITY {
                 continue;
             }
-            let d = c - lam[q];
+            let d = c - l;
             if d < 0.0 {
                 sel[count] = q as u32;
                 count += 1;
@@ -365,19 +366,22 @@ impl Relax {
                 self.cand.swap_remove(k);
             }
         }
-        if count < na && !self.cand.is_empty() {
+        // Then the next smallest while its increment d − drop[m + 1] is negative; the
+        // increments increase with m (convexity), so stop at the first that is not. The
+        // candidates are filtered by the shrinking limit as m grows (no full sort).
+        while count < na {
             let limit = md.drop[count + 1];
             self.cand.retain(|&(d, _)| d < limit);
-            self.cand.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            for &(d, q) in &self.cand {
-                // Increments d − drop[m + 1] increase with m (convexity): stop at the first ≥ 0.
-                if count >= na || d >= md.drop[count + 1] {
-                    break;
-                }
-                sel[count] = q;
-                count += 1;
-                sum += d;
-            }
+            let Some(k) = (0..self.cand.len()).min_by(|&a, &b| {
+                let (x, y) = (self.cand[a], self.cand[b]);
+                x.0.total_cmp(&y.0).then(x.1.cmp(&y.1))
+            }) else {
+                break;
+            };
+            let (d, q) = self.cand.swap_remove(k);
+            sel[count] = q;
+            count += 1;
+            sum += d;
         }
         self.sel_len[j] = count;
         md.phi[count] + sum
@@ -430,6 +434,8 @@ pub(crate) struct Search<'p> {
     /// added to every cutoff (module docs, "Rounding").
     round_slack: f64,
     status: Vec<u8>,
+    /// The working cost matrix, target-major over the active UAVs (see [`Relax::eval`]).
+    ct: Vec<f64>,
     /// Multipliers per depth, `(M + 2) × na`.
     lam: Vec<f64>,
     cur: Vec<f64>,
@@ -450,6 +456,9 @@ pub(crate) struct Search<'p> {
     bound: f64,
     collected: Vec<(Vec<usize>, Vec<usize>, f64)>,
     stats: SearchStats,
+    /// Stop after the root's heuristics (tests of the incumbent).
+    #[cfg(test)]
+    root_only: bool,
 }
 
 impl<'p> Search<'p> {
@@ -485,6 +494,7 @@ impl<'p> Search<'p> {
             md: Model { nt, phi, drop, spread, constant: nt as f64 * g0, marginal, lam_lo, lam_hi },
             round_slack,
             status: vec![FREE; nt],
+            ct: vec![f64::INFINITY; nt * na],
             lam: vec![0.0; (nt + 2) * na],
             cur: vec![0.0; na],
             sub: vec![0.0; na],
@@ -501,6 +511,8 @@ impl<'p> Search<'p> {
             bound: f64::INFINITY,
             collected: Vec::new(),
             stats: SearchStats::default(),
+            #[cfg(test)]
+            root_only: false,
         }
     }
 
@@ -520,6 +532,7 @@ impl<'p> Search<'p> {
         self.collected.clear();
         self.seen.clear();
         self.bound = f64::INFINITY;
+        self.transpose(cost);
         // Incumbent 1: every UAV on its cheapest target.
         let mut greedy = vec![0; na];
         for (q, &i) in self.active.iter().enumerate() {
@@ -535,6 +548,17 @@ impl<'p> Search<'p> {
         }
         self.dfs(cost, 0);
         (self.bound < f64::INFINITY).then_some(self.bound)
+    }
+
+    /// Fills `ct` from the row-major working matrix `cost`.
+    fn transpose(&mut self, cost: &[f64]) {
+        let nt = self.p.n_targets();
+        let na = self.n_act;
+        for (q, &i) in self.active.iter().enumerate() {
+            for (j, &c) in cost[i * nt..(i + 1) * nt].iter().enumerate() {
+                self.ct[j * na + q] = c;
+            }
+        }
     }
 
     /// Evaluates an assignment (per active UAV), updates the incumbent and records it when
@@ -579,13 +603,13 @@ impl<'p> Search<'p> {
         let na = self.n_act;
         let slot = depth * na..(depth + 1) * na;
         self.cur.copy_from_slice(&self.lam[slot.clone()]);
-        let mut value = self.relax.eval(&self.md, cost, &self.active, &self.status, &self.cur);
+        let mut value = self.relax.eval(&self.md, &self.ct, self.n_act, &self.status, &self.cur);
         let mut best = value;
         let mut theta = if depth == 0 { THETA_ROOT } else { THETA_NODE };
         let mut stale = 0;
         let mut improved_last = true;
         for k in 0..iterations {
-            if best > self.cutoff() || value == f64::INFINITY {
+            if best > self.cutoff() || value == f64::INFINITY || theta < THETA_MIN {
                 break;
             }
             if depth == 0 && k % HEURISTIC_EVERY == 0 {
@@ -601,7 +625,7 @@ impl<'p> Search<'p> {
                 let l = self.cur[q] + step * self.sub[q];
                 self.cur[q] = l.clamp(self.md.lam_lo[q], self.md.lam_hi[q]);
             }
-            value = self.relax.eval(&self.md, cost, &self.active, &self.status, &self.cur);
+            value = self.relax.eval(&self.md, &self.ct, self.n_act, &self.status, &self.cur);
             if value > best {
                 best = value;
                 self.lam[slot.clone()].copy_from_slice(&self.cur);
@@ -619,7 +643,7 @@ impl<'p> Search<'p> {
         if !improved_last {
             // Leave `relax` at the best multipliers (probing reads it).
             self.cur.copy_from_slice(&self.lam[slot]);
-            best = self.relax.eval(&self.md, cost, &self.active, &self.status, &self.cur);
+            best = self.relax.eval(&self.md, &self.ct, self.n_act, &self.status, &self.cur);
         }
         best
     }
@@ -760,6 +784,10 @@ impl<'p> Search<'p> {
             let lb = self.optimise(cost, depth, iterations);
             if depth == 0 && self.stats.nodes == 1 {
                 self.local_search(cost);
+                #[cfg(test)]
+                if self.root_only {
+                    return;
+                }
             }
             let cutoff = self.cutoff();
             if lb > cutoff {
@@ -829,7 +857,8 @@ impl<'p> Search<'p> {
             }
             self.cur[q] = m;
         }
-        let lb = self.relax.eval(&self.md, cost, &self.active, &self.status, &self.cur);
+        self.transpose(cost);
+        let lb = self.relax.eval(&self.md, &self.ct, self.n_act, &self.status, &self.cur);
         if lb > with_slack(thr) + self.round_slack {
             return None;
         }
@@ -844,4 +873,35 @@ impl<'p> Search<'p> {
         let f = eval(self.p, &self.targets_buf, &mut self.counts).total;
         (f <= thr).then(|| self.out.clone())
     }
+}
+
+/// The Lagrangian bound `L(λ)` of the node `status` (per target: 0 free, 1 in, 2 out) at the
+/// multipliers `lam` (one per assignable UAV, any values); for tests of its validity.
+#[cfg(test)]
+pub(crate) fn lagrangian_bound(p: &Problem, status: &[u8], lam: &[f64]) -> f64 {
+    let active = p.assignable_uavs().to_vec();
+    let mut s = Search::new(p, &active);
+    s.transpose(p.cost_matrix());
+    s.status.copy_from_slice(status);
+    s.relax.eval(&s.md, &s.ct, s.n_act, &s.status, lam)
+}
+
+/// The incumbent the root heuristics reach before any branching (greedy, Lagrangian
+/// heuristic, local search): `(targets, f)`; for tests.
+#[cfg(test)]
+pub(crate) fn root_incumbent(p: &Problem) -> Option<(Vec<Option<usize>>, f64)> {
+    let active = p.assignable_uavs().to_vec();
+    if active.is_empty() {
+        return None;
+    }
+    let cost = p.cost_matrix().to_vec();
+    let mut s = Search::new(p, &active);
+    s.root_only = true;
+    s.run(&cost)?;
+    let (_, w, f) = s.collected.iter().filter(|(_, _, f)| *f == s.bound).min_by(|a, b| a.1.cmp(&b.1))?;
+    let mut full = vec![None; p.n_uavs()];
+    for (q, &i) in active.iter().enumerate() {
+        full[i] = Some(w[q]);
+    }
+    Some((full, *f))
 }

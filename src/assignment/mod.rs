@@ -61,7 +61,7 @@ mod flow;
 pub mod patterns;
 
 pub use brute::{BRUTE_FORCE_LIMIT, brute_force_size, pattern_table_brute, solve_brute};
-pub use exact::solve_exact;
+pub use exact::{SearchStats, solve_exact, solve_exact_with_stats};
 pub use patterns::{
     PATTERN_LIMIT, pattern_best, pattern_count, pattern_table, pattern_table_with_limit,
 };

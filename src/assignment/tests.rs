@@ -234,3 +234,144 @@ fn equal_costs_pick_two_balanced_targets() {
     assert_eq!(a.pattern, vec![3, 3]);
     assert_eq!(a.targets, vec![Some(0), Some(0), Some(0), Some(1), Some(1), Some(1)]);
 }
+
+/// The optimum by exhaustion over target sets: one min-cost flow per non-empty set (module
+/// `flow`), independent of the branch and bound's bounds, heuristics and probing.
+fn optimum_over_sets(p: &Problem) -> f64 {
+    use super::flow::{FlowWork, Loads};
+    let active = p.assignable_uavs().to_vec();
+    let m = p.n_targets();
+    let marginal: Vec<f64> =
+        (0..=active.len()).map(|k| if k == 0 { 0.0 } else { g(k + 1) - g(k) }).collect();
+    let mut flow = FlowWork::default();
+    let mut out = vec![0; active.len()];
+    let mut best = f64::INFINITY;
+    for mask in 1u32..(1 << m) {
+        let set: Vec<usize> = (0..m).filter(|&j| mask >> j & 1 == 1).collect();
+        let loads = Loads::Convex { marginal: &marginal };
+        if set.len() <= active.len() && flow.solve(p.cost_matrix(), m, &active, &set, loads, &mut out) {
+            let mut t = vec![None; p.n_uavs()];
+            for (q, &i) in active.iter().enumerate() {
+                t[i] = Some(out[q]);
+            }
+            best = best.min(objective(p, &t).unwrap());
+        }
+    }
+    best
+}
+
+/// Beyond brute force's reach: the optimum equals exhaustion over all 2^M target sets, at
+/// N up to 40 (the hard regime N ≈ M … 4M), both force readings, some pairs unreachable.
+#[test]
+fn exact_matches_set_exhaustion_on_larger_instances() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x1a6_2a49);
+    for k in 0..24 {
+        let n = rng.random_range(8..=40);
+        let m = rng.random_range(5..=10);
+        let force_over = if k % 2 == 0 { ForceOver::Assigned } else { ForceOver::All };
+        let p_unreach = [0.0, 0.1, 0.3][k % 3];
+        let p = random_problem(&mut rng, n, m, force_over, p_unreach, k % 4 == 3);
+        let a = solve_exact(&p).unwrap();
+        let reference = optimum_over_sets(&p);
+        assert!(
+            a.objective <= tie_threshold(reference) && reference <= tie_threshold(a.objective),
+            "instance {k} (N={n}, M={m}): exact {} vs sets {reference}",
+            a.objective
+        );
+        // Repeatable bit for bit, and the stats variant returns the same assignment.
+        assert_eq!(solve_exact(&p).unwrap(), a);
+        let (b, stats) = exact::solve_exact_with_stats(&p).unwrap();
+        assert_eq!(a, b);
+        assert!(stats.nodes >= 1 && stats.tied_sets >= 1, "{stats:?}");
+    }
+}
+
+/// Any multipliers give a lower bound: on every node (targets in / out / free) of small
+/// instances, `L(λ)` never exceeds the best objective of the assignments consistent with it.
+#[test]
+fn lagrangian_bound_is_valid_for_any_multipliers() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0xb0_0d);
+    for k in 0..150 {
+        let n = rng.random_range(1..=6);
+        let m = rng.random_range(1..=4);
+        let force_over = if k % 2 == 0 { ForceOver::Assigned } else { ForceOver::All };
+        let p = random_problem(&mut rng, n, m, force_over, [0.0, 0.3][k % 2], k % 3 == 0);
+        let na = p.assignable_uavs().len();
+        if na == 0 {
+            continue;
+        }
+        // Best objective per used-target set (bitmask), by enumeration.
+        let mut best_by_set = vec![f64::INFINITY; 1 << m];
+        let active = p.assignable_uavs().to_vec();
+        let mut digit = vec![0usize; na];
+        loop {
+            let mut t = vec![None; n];
+            let mut mask = 0usize;
+            for (q, &i) in active.iter().enumerate() {
+                let j = p.reach(i)[digit[q]];
+                t[i] = Some(j);
+                mask |= 1 << j;
+            }
+            let f = objective(&p, &t).unwrap();
+            best_by_set[mask] = best_by_set[mask].min(f);
+            let mut q = na;
+            loop {
+                if q == 0 {
+                    break;
+                }
+                q -= 1;
+                digit[q] += 1;
+                if digit[q] < p.reach(active[q]).len() {
+                    break;
+                }
+                digit[q] = 0;
+            }
+            if digit.iter().all(|&d| d == 0) {
+                break;
+            }
+        }
+        for trial in 0..6 {
+            let status: Vec<u8> = (0..m).map(|_| rng.random_range(0..3u8)).collect();
+            let lam: Vec<f64> = (0..na)
+                .map(|_| if trial == 0 { 0.0 } else { rng.random_range(-1.5..3.5) })
+                .collect();
+            let consistent = (1..1usize << m)
+                .filter(|&s| (0..m).all(|j| match status[j] {
+                    1 => s >> j & 1 == 1,
+                    2 => s >> j & 1 == 0,
+                    _ => true,
+                }))
+                .map(|s| best_by_set[s])
+                .fold(f64::INFINITY, f64::min);
+            let l = exact::lagrangian_bound(&p, &status, &lam);
+            assert!(
+                l <= consistent + 1e-9,
+                "instance {k}: L = {l} > {consistent} for status {status:?}, λ {lam:?}"
+            );
+        }
+    }
+}
+
+/// The root heuristics' incumbent is a feasible assignment, evaluated correctly, never below
+/// the proven optimum.
+#[test]
+fn root_incumbent_is_feasible_and_not_below_the_optimum() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x1c0b);
+    for k in 0..60 {
+        let n = rng.random_range(1..=30);
+        let m = rng.random_range(1..=8);
+        let force_over = if k % 2 == 0 { ForceOver::Assigned } else { ForceOver::All };
+        let p = random_problem(&mut rng, n, m, force_over, [0.0, 0.2][k % 2], k % 3 == 0);
+        let best = solve_exact(&p).unwrap();
+        match exact::root_incumbent(&p) {
+            Some((t, f)) => {
+                assert_eq!(objective(&p, &t).unwrap(), f, "instance {k}");
+                for &i in p.assignable_uavs() {
+                    assert!(t[i].is_some(), "instance {k}: UAV {i} left out");
+                }
+                assert!(f >= best.objective - 1e-12 * best.objective.abs().max(1.0), "instance {k}");
+            }
+            None => assert!(p.assignable_uavs().is_empty()),
+        }
+    }
+}
