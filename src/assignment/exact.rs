@@ -17,29 +17,60 @@
 //! shortest paths with one arc per increment solve it exactly (module `flow`). The optimum
 //! is the best of these flows over all feasible `S`.
 //!
-//! # Branch and bound
+//! # Branch and bound with a Lagrangian bound
 //!
-//! Targets are decided in a fixed order (most UAVs' cheapest target first), include before
-//! exclude. A node has the included set `IN` and the undecided set `U`; its completions are
-//! the `S` with `IN ⊆ S ⊆ IN ∪ U`. Its lower bound is the smaller of a bound for `S = IN` and
-//! one for `S ⊋ IN`; each of those is the larger of two valid bounds. With `μ_i` the cheapest
-//! allowed cost of UAV `i` (over `IN`, resp. `IN ∪ U`) and the regrets `r_ij = c_ij − μ_i ≥ 0`:
+//! A node fixes some targets in (`IN`) and some out (`OUT`); the rest are free (`U`); its
+//! completions are the `S` with `IN ⊆ S ⊆ IN ∪ U`. Relax "each UAV takes exactly one target"
+//! with a multiplier `λ_i` per assignable UAV (any real values). With reduced costs
+//! `d_ij = c_ij − λ_i`, for every assignment `a` of the node,
 //!
-//! - *balanced*: `Σ_i μ_i + Σ_{j∈IN} min_i r_ij + min_n F(n)`, where `F(n)` is the least force +
-//!   spread cost of any `n` used targets. The loads form a composition of the `N` assignable
-//!   UAVs into `n` positive parts and `φ` is convex, so the balanced composition is cheapest:
-//!   `F(n) = r·φ(q+1) + (n−r)·φ(q) + g(n) (+ M·g(0))`, `q = ⌊N/n⌋`, `r = N mod n`. The regret
-//!   term holds because the targets of `IN` each need a UAV, and distinct targets distinct UAVs.
-//! - *per target*: write `f = Σ_i μ_i + Σ_{j∈S} (φ(m(j)) + Σ_{i on j} r_ij) + g(n) (+ M·g(0))`.
-//!   Dropping the disjointness of the UAV sets, target `j` contributes at least
-//!   `h_j = min_{m ≥ 1} (φ(m) + R_j(m))`, `R_j(m)` the sum of its `m` smallest regrets. So
-//!   `f ≥ Σ_i μ_i + Σ_{j∈IN} h_j + min_t (sum of the t smallest h_j over U + g(|IN| + t))`.
+//! ```text
+//! f(a) = Σ_i λ_i + Σ_{j∈S} (φ(m(j)) + Σ_{i on j} d_ij) + g(|S|) (+ M·g(0))
+//!      ≥ Σ_i λ_i + Σ_{j∈S} h_j(λ) + g(|S|) (+ M·g(0)),
+//! h_j(λ) = min_{m ≥ 1} (φ(m) + R_j(m)),   R_j(m) = sum of the m smallest d_ij (allowed pairs),
+//! ```
 //!
-//! A node is pruned when its bound exceeds the tie threshold of the incumbent (plus
-//! [`BOUND_SLACK`](super::BOUND_SLACK) for rounding, so pruning never removes an optimum or a
-//! tied assignment); a leaf (all targets decided) solves the flow for `S = IN` and evaluates
-//! `f` with the shared evaluation. Hence the incumbent at the end is the optimum `f*`, and every
-//! set whose flow value is within the tie threshold of `f*` was reached and recorded.
+//! because the UAVs on `j` are some `m(j) ≥ 1` UAVs that may take `j`, and dropping the
+//! disjointness of the UAV groups only lowers the value. Minimising over the completions,
+//! `L(λ) = Σ λ + Σ_{IN} h_j + min_t (t smallest h_j over U + g(|IN| + t))` (`1 ≤ |IN| + t ≤ N`)
+//! is a lower bound of the node **for every `λ`** (weak duality); `λ = μ` (each UAV's cheapest
+//! cost) gives the previous per-target bound, so the new bound is never weaker at the root.
+//! `h_j` is exact and cheap: `φ(m) + R_j(m)` is convex in `m ≥ 1` (`R_j` has ascending
+//! increments, `φ` is convex there), so every negative `d_ij` is taken, then the next smallest
+//! while `d < φ(m) − φ(m + 1)`, and the first UAV is forced.
+//!
+//! `λ` is improved by subgradient ascent (`s_i = 1 −` the number of chosen targets that took
+//! `i`, Polyak steps towards the incumbent, the step factor halved after a few steps without
+//! gain): [`ROOT_ITERATIONS`] at the root, [`NODE_ITERATIONS`] elsewhere, warm-started from
+//! the parent's best `λ`. Only the value matters for correctness: whatever `λ` the ascent
+//! reaches, the bound is valid. For a fully decided node the dual optimum equals the flow
+//! value of `S` (the flow LP is integral), so the bound closes in on the leaf values.
+//!
+//! **Probing.** At the node's best `λ`, the bound with a free target `j` forced in (resp.
+//! out) is the same formula with `j` moved to `IN` (resp. `OUT`), `O(|U|)` each. A side whose
+//! bound exceeds the cutoff holds no optimum or tied set, so `j` is fixed to the other side
+//! (both sides: the node is pruned); the node is re-bounded until nothing more is fixed. The
+//! branching target is the free one whose weaker side has the largest bound, its lower-bound
+//! side first.
+//!
+//! **Incumbent.** Before branching: every UAV on its cheapest target; during the root ascent,
+//! the flow of the relaxed solution's set every [`HEURISTIC_EVERY`] iterations (Lagrangian
+//! heuristic); then a local search over sets (add, drop or swap one target) from the best
+//! one. Every evaluated set within the tie threshold of the incumbent at the time is recorded,
+//! exactly like a leaf, so the heuristics only tighten the cutoff.
+//!
+//! A node is pruned when its bound exceeds the cutoff: the tie threshold of the incumbent
+//! plus [`BOUND_SLACK`](super::BOUND_SLACK) plus the rounding allowance below, so pruning and
+//! probing never remove an optimum or a tied set. A leaf (no free target) solves the flow for
+//! `S = IN` (unless a heuristic already did) and evaluates `f` with the shared evaluation.
+//! Hence the incumbent at the end is the optimum `f*`, and every set whose flow value is
+//! within the tie threshold of `f*` was evaluated and recorded.
+//!
+//! **Rounding.** `L(λ)` and `eval` are sums of at most `K = N(M + 1) + 2M + 4` terms whose
+//! absolute values add up to at most `W` (multipliers are kept in a box around each UAV's
+//! costs, so `W` is known per problem); each sum is off by at most `K·ε·W` (`ε` the machine
+//! epsilon). The cutoff adds `2·K·ε·W` (the search's `round_slack`), so a rounded bound never
+//! prunes a node whose exact bound is within the threshold.
 //!
 //! # Lexicographic canonicalisation
 //!
@@ -57,14 +88,15 @@
 //!
 //! # Cost
 //!
-//! A flow costs `O(N·(k² + N·k))` for `k = |S|`; a node's bound `O(M·N log N)`. The number of
-//! leaves is at most `2^M − 1` (the problem is a facility-location problem with convex loads,
-//! NP-hard in general), but the bounds prune almost everything when path costs dominate
-//! (`N ≫ M`): excluding a target costs the regrets of the UAVs that prefer it. The hard regime
-//! is `N ≈ M…2M` with `M ≥ 20`. The canonicalisation adds at most `Σ_i |reach(i)|` flows per
-//! tied set (usually one set), almost all closed by the cheap bound. Exactness holds up to
-//! floating-point rounding of the costs (differences below ~1e-14 relative are not resolved),
-//! far below [`TIE_TOLERANCE`](super::TIE_TOLERANCE).
+//! A flow costs `O(N·(k² + N·k))` for `k = |S|`; one evaluation of `L(λ)` `O(N·M)` plus small
+//! sorts. The number of nodes is at most `2^(M+1)` (the problem is a facility-location problem
+//! with convex loads, NP-hard in general), but on the instances measured the root bound plus
+//! probing decides every target (real planner costs, N = 30 … 4000, M = 30: 2 nodes), and
+//! random costs in the hard regime `N ≈ M … 3M` need tens of nodes. The canonicalisation adds
+//! at most `Σ_i |reach(i)|` oracle calls per tied set (usually one set), each a bound at
+//! `λ = μ` (`O(N·|S|)`) and rarely a flow; at `N ≥ 1000` it is the largest part of the time.
+//! Exactness holds up to floating-point rounding of the costs (differences below ~1e-14
+//! relative are not resolved), far below [`TIE_TOLERANCE`](super::TIE_TOLERANCE).
 
 use super::flow::{FlowWork, Loads};
 use super::{AssignError, Assignment, Problem, eval, tie_threshold, with_slack};

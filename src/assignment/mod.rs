@@ -30,15 +30,18 @@
 //!
 //! - [`solve_brute`] ([`brute`]): plain enumeration of every assignment, the reference. It
 //!   refuses instances with more than a given number of assignments.
-//! - [`solve_exact`] ([`exact`]): branch and bound over the set of used targets, one min-cost
-//!   flow per surviving set, then a proven lexicographic canonicalisation. It returns the proven
+//! - [`solve_exact`] ([`exact`]): branch and bound over the set of used targets with a
+//!   Lagrangian bound (optimised multipliers, probing), one min-cost flow per surviving set,
+//!   then a proven lexicographic canonicalisation. It returns the proven
 //!   optimum; see that module for the optimality argument and its cost.
 //! - [`pattern_table`] ([`patterns`]): for each vehicle pattern (the sorted multiset of `m(j)`,
 //!   e.g. `[4, 2]` or `[2, 2, 1, 1]`) the best assignment having that pattern (Fig. 9), by branch
 //!   and bound over load vectors with one transportation problem per surviving vector.
 //!   [`pattern_table_brute`] is its reference.
 //!
-//! All solvers are single-threaded and deterministic: the same problem gives the same bits.
+//! All solvers are deterministic: the same problem gives the same bits. The exact solver is
+//! single-threaded; the pattern table solves its rows in parallel (rayon) and keeps their order,
+//! so its result does not depend on the thread count.
 //!
 //! # Example
 //!
@@ -63,7 +66,7 @@ pub mod patterns;
 pub use brute::{BRUTE_FORCE_LIMIT, brute_force_size, pattern_table_brute, solve_brute};
 pub use exact::{SearchStats, solve_exact, solve_exact_with_stats};
 pub use patterns::{
-    PATTERN_LIMIT, pattern_best, pattern_count, pattern_table, pattern_table_with_limit,
+    PATTERN_LIMIT, for_each_pattern, pattern_best, pattern_count, pattern_table, pattern_table_with_limit,
 };
 
 use crate::scenario::ForceOver;

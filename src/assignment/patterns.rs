@@ -44,6 +44,7 @@ use super::flow::{FlowWork, Loads};
 use super::{
     AssignError, PatternBest, Problem, eval, pattern_force_spread, tie_threshold, with_slack,
 };
+use rayon::prelude::*;
 use std::cmp::Ordering;
 
 /// Default limit on candidate patterns for [`pattern_table`].
@@ -93,21 +94,49 @@ pub fn pattern_table_with_limit(p: &Problem, limit: u64) -> Result<Vec<PatternBe
             limit,
         });
     }
-    let mut solver = PatternSolver::new(p);
-    let mut table = Vec::new();
     if n_active == 0 {
-        table.push(solver.empty());
-        return Ok(table);
+        return Ok(vec![PatternSolver::new(p).empty()]);
     }
+    // Rows are independent: patterns are generated in table order, in chunks, and each chunk
+    // is solved in parallel with one solver per worker; collecting keeps the order, so the
+    // table does not depend on the thread count.
+    let mut table = Vec::new();
+    let mut chunk: Vec<Vec<usize>> = Vec::with_capacity(PATTERN_CHUNK);
     let mut parts = Vec::with_capacity(max_parts);
+    let flush = |chunk: &mut Vec<Vec<usize>>, table: &mut Vec<PatternBest>| {
+        let rows: Vec<Option<PatternBest>> = chunk
+            .par_iter()
+            .map_init(|| PatternSolver::new(p), |solver, pat| solver.best(pat))
+            .collect();
+        table.extend(rows.into_iter().flatten());
+        chunk.clear();
+    };
     for n in 1..=max_parts {
         partitions(n_active, n, n_active, &mut parts, &mut |pat| {
-            if let Some(row) = solver.best(pat) {
-                table.push(row);
+            chunk.push(pat.to_vec());
+            if chunk.len() == PATTERN_CHUNK {
+                flush(&mut chunk, &mut table);
             }
         });
     }
+    flush(&mut chunk, &mut table);
     Ok(table)
+}
+
+/// Patterns per parallel batch of [`pattern_table_with_limit`] (bounds the memory held by
+/// pending patterns).
+const PATTERN_CHUNK: usize = 4096;
+
+/// Calls `visit` with every candidate pattern of the table, in table order (`n` ascending,
+/// then descending lexicographic): the partitions of the assignable UAVs into at most
+/// `min(M, N)` parts. There are [`pattern_count`] of them.
+pub fn for_each_pattern(p: &Problem, mut visit: impl FnMut(&[usize])) {
+    let n_active = p.assignable_uavs().len();
+    let max_parts = p.n_targets().min(n_active);
+    let mut parts = Vec::with_capacity(max_parts);
+    for n in 1..=max_parts {
+        partitions(n_active, n, n_active, &mut parts, &mut visit);
+    }
 }
 
 /// The best assignment having `pattern` (non-increasing positive counts summing to the number
