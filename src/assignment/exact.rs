@@ -102,8 +102,12 @@ use super::flow::{FlowWork, Loads};
 use super::{AssignError, Assignment, Problem, eval, tie_threshold, with_slack};
 use crate::scenario::ForceOver;
 
-/// Subgradient iterations at the root node (module docs, "Lagrangian bound").
+/// Subgradient iterations at the root node (module docs, "Lagrangian bound"): at most this,
+/// and `20 + 10·M` on small problems.
 pub(crate) const ROOT_ITERATIONS: usize = 300;
+/// The ascent stops once the bound is within this relative gap of the incumbent (it cannot
+/// rise above the node's optimum; stopping early is always safe).
+const GAP_CLOSED: f64 = 1e-10;
 /// Subgradient iterations at every other node (warm-started from the parent's multipliers).
 pub(crate) const NODE_ITERATIONS: usize = 25;
 /// Iterations without improvement after which the subgradient step factor is halved.
@@ -641,7 +645,8 @@ impl<'p> Search<'p> {
         let mut stale = 0;
         let mut improved_last = true;
         for k in 0..iterations {
-            if best > self.cutoff() || value == f64::INFINITY || theta < THETA_MIN {
+            let closed = self.bound - best <= GAP_CLOSED * self.bound.abs().max(1.0);
+            if best > self.cutoff() || value == f64::INFINITY || theta < THETA_MIN || closed {
                 break;
             }
             if depth == 0 && k % HEURISTIC_EVERY == 0 {
@@ -810,7 +815,8 @@ impl<'p> Search<'p> {
     fn search_node(&mut self, cost: &[f64], depth: usize) {
         let na = self.n_act;
         let nt = self.p.n_targets();
-        let mut iterations = if depth == 0 { ROOT_ITERATIONS } else { NODE_ITERATIONS };
+        let mut iterations =
+            if depth == 0 { ROOT_ITERATIONS.min(20 + 10 * nt) } else { NODE_ITERATIONS };
         loop {
             self.stats.nodes += 1;
             let lb = self.optimise(cost, depth, iterations);
