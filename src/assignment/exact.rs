@@ -103,11 +103,14 @@ use super::{AssignError, Assignment, Problem, eval, tie_threshold, with_slack};
 use crate::scenario::ForceOver;
 
 /// Subgradient iterations at the root node (module docs, "Lagrangian bound"): at most this,
-/// and `20 + 10·M` on small problems.
+/// and `M²` on small problems.
 pub(crate) const ROOT_ITERATIONS: usize = 300;
 /// The ascent stops once the bound is within this relative gap of the incumbent (it cannot
 /// rise above the node's optimum; stopping early is always safe).
 const GAP_CLOSED: f64 = 1e-10;
+/// With few targets branching is cheap and a long root ascent does not pay: the root runs at
+/// most `SMALL_ROOT_PER_TARGET · M²` iterations (capped by [`ROOT_ITERATIONS`]).
+const SMALL_ROOT_PER_TARGET: usize = 1;
 /// Subgradient iterations at every other node (warm-started from the parent's multipliers).
 pub(crate) const NODE_ITERATIONS: usize = 25;
 /// Iterations without improvement after which the subgradient step factor is halved.
@@ -816,7 +819,7 @@ impl<'p> Search<'p> {
         let na = self.n_act;
         let nt = self.p.n_targets();
         let mut iterations =
-            if depth == 0 { ROOT_ITERATIONS.min(20 + 10 * nt) } else { NODE_ITERATIONS };
+            if depth == 0 { ROOT_ITERATIONS.min(SMALL_ROOT_PER_TARGET * nt * nt) } else { NODE_ITERATIONS };
         loop {
             self.stats.nodes += 1;
             let lb = self.optimise(cost, depth, iterations);

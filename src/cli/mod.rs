@@ -317,7 +317,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                 Ok(())
             }
             BenchCommand::Assign { threats, seed } => {
-                let sizes = [(6, 4), (8, 5), (10, 4), (12, 4), (100, 10), (200, 10), (100, 20), (100, 30), (300, 30), (1000, 10)];
+                let sizes = [(6, 4), (8, 5), (10, 4), (12, 4), (100, 10), (200, 10), (100, 20), (100, 30), (300, 30), (1000, 30), (2000, 30)];
                 bench::assign(threats, &sizes, seed).map_err(Failure::Internal)
             }
         },
