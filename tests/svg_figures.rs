@@ -12,7 +12,8 @@ fn paper() -> Scenario {
     load_file(std::path::Path::new("scenarios/paper.toml")).expect("paper scenario")
 }
 
-/// The paper scenario with sensors long enough to detect its pop-up threat on the planned routes.
+/// The paper scenario with 1500 m sensors: its pop-up threat is detected earlier than with the
+/// shipped 800 m, from further away.
 fn paper_detecting() -> Scenario {
     let mut s = paper();
     for u in &mut s.uavs {
