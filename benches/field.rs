@@ -185,13 +185,19 @@ fn plan_workload() {
             dir as f64 / k
         )
     };
+    // CPU time (all threads of the process) of one more midpoint batch: robust to a loaded
+    // machine, unlike the wall time above.
+    let c0 = process_cpu_seconds();
+    f.costs(&mids, &mut vals);
+    let cpu = process_cpu_seconds() - c0;
     let no_fly = dec.iter().filter(|d| d.exceeds).count();
     println!("plan workload, {n} threats: build {:.1} ms", build.as_secs_f64() * 1e3);
     println!(
-        "  {} midpoints, costs: {:.1} ms on {} threads; {}",
+        "  {} midpoints, costs: {:.1} ms on {} threads ({:.0} ms CPU); {}",
         mids.len(),
         best.0 * 1e3,
         rayon::current_num_threads(),
+        cpu * 1e3,
         stats(&mut |p| f.cost_stats(p).1, &mids)
     );
     println!(
@@ -200,4 +206,15 @@ fn plan_workload() {
         best.1 * 1e3,
         stats(&mut |p| f.exceedance_stats(p, threshold).1, &cents)
     );
+}
+
+/// User + system CPU time of this process, all threads (s), from `/proc/self/stat` (10 ms ticks
+/// on Linux; NaN elsewhere).
+fn process_cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else { return f64::NAN };
+    let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else { return f64::NAN };
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    // After the command name: state is field 3, utime 14, stime 15 (1-based in proc(5)).
+    let ticks = |i: usize| fields.get(i - 3).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    (ticks(14) + ticks(15)) / 100.0
 }

@@ -117,6 +117,7 @@
 //! strength 0 adds nothing anywhere (not even on itself, where `0/0` would be NaN); no threats,
 //! or only zero strengths, give 0.
 
+mod kernel;
 mod tree;
 
 use crate::geom::Vec2;
@@ -124,7 +125,8 @@ use crate::scenario::Threat;
 use rayon::prelude::*;
 use std::fmt;
 pub use tree::QueryStats;
-use tree::{Budget, Tree, direct};
+use kernel::Kernel;
+use tree::{Budget, Tree};
 
 /// Relative error bound guaranteed by [`ThreatField`] (1e-6): SPEC §2.
 pub const FIELD_REL_TOL: f64 = 1e-6;
@@ -214,6 +216,8 @@ pub struct ThreatField {
     side_x: Vec<f64>,
     side_y: Vec<f64>,
     side_s: Vec<f64>,
+    /// Direct-sum kernel (of the side list; the tree has its own).
+    kernel: Kernel,
     /// Requested relative tolerance.
     rel_tol: f64,
 }
@@ -247,6 +251,7 @@ impl ThreatField {
             side_x: Vec::new(),
             side_y: Vec::new(),
             side_s: Vec::new(),
+            kernel: Kernel::detect(),
             rel_tol,
         };
         field.rebuild();
@@ -292,7 +297,7 @@ impl ThreatField {
     #[inline]
     fn cost_impl<const STATS: bool>(&self, p: Vec2) -> (f64, QueryStats) {
         let mut stats = QueryStats::default();
-        let side = direct(&self.side_x, &self.side_y, &self.side_s, p);
+        let side = self.kernel.direct(&self.side_x, &self.side_y, &self.side_s, p);
         if STATS {
             stats.direct_terms += self.side_s.len();
         }
@@ -382,7 +387,7 @@ impl ThreatField {
         }
         // J (real) lies in [lo, hi] => D lies in [lo (1 - slack), hi (1 + slack)].
         let slack = direct_rounding(n) + 8.0 * UNIT_ROUNDOFF;
-        let side = direct(&self.side_x, &self.side_y, &self.side_s, p);
+        let side = self.kernel.direct(&self.side_x, &self.side_y, &self.side_s, p);
         if STATS {
             stats.direct_terms += self.side_s.len();
         }

@@ -410,7 +410,97 @@ fn paired_direct_sums_survive_extreme_distances() {
         (t.iter().map(|t| t.position.x).collect(), t.iter().map(|t| t.position.y).collect(), t.iter().map(|t| t.strength).collect());
     for p in [Vec2::new(3.0 + 1e-80, 4.0), Vec2::new(3.0, 4.0), Vec2::new(1e80, 0.0), Vec2::new(1e70, 1e70), Vec2::new(4.5, 4.5)] {
         let exact = threat_cost_direct(&t, p);
-        assert_close(tree::direct(&xs, &ys, &ss, p), exact, 1e-13, "paired direct");
+        for k in kernels() {
+            for n in [100, 99, 13, 12, 8, 7, 4, 3, 1, 0] {
+                let part = threat_cost_direct(&t[..n], p);
+                assert_close(k.direct(&xs[..n], &ys[..n], &ss[..n], p), part, 1e-13, "paired direct");
+            }
+        }
         assert_close(f.cost(p), exact, FIELD_REL_TOL, "extreme");
+    }
+}
+
+/// Every direct-sum kernel this CPU can run.
+fn kernels() -> Vec<Kernel> {
+    let mut v = vec![Kernel::Portable];
+    v.extend(Kernel::avx2());
+    v
+}
+
+/// `f` with every tree and side-list sum done by kernel `k`.
+fn with_kernel(f: &ThreatField, k: Kernel) -> ThreatField {
+    let mut g = f.clone();
+    g.kernel = k;
+    if let Some(tree) = &mut g.tree {
+        tree.kernel = k;
+    }
+    g
+}
+
+#[test]
+fn kernels_handle_special_values() {
+    // A threat on the query point in every lane position and block kind, a NaN product
+    // (`0 * inf`: one threat on the point, one absurdly far), and a NaN point.
+    for k in kernels() {
+        for n in [1usize, 3, 4, 5, 8, 9, 12, 13, 16, 17] {
+            for on in 0..n {
+                let xs: Vec<f64> = (0..n).map(|i| if i == on { 1.0 } else { 10.0 + i as f64 }).collect();
+                let ys = vec![2.0; n];
+                let ss = vec![1.5; n];
+                assert_eq!(k.direct(&xs, &ys, &ss, Vec2::new(1.0, 2.0)), f64::INFINITY, "{k:?} n {n} on {on}");
+                let mut far = xs.clone();
+                far[(on + 4) % n] = 1e100;
+                if (on + 4) % n != on {
+                    assert_eq!(k.direct(&far, &ys, &ss, Vec2::new(1.0, 2.0)), f64::INFINITY, "{k:?} n {n} far");
+                }
+                assert!(k.direct(&xs, &ys, &ss, Vec2::new(f64::NAN, 2.0)).is_nan());
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(Config {
+        cases: 48,
+        rng_seed: RngSeed::Fixed(0x51d),
+        failure_persistence: None,
+        .. Config::default()
+    })]
+
+    /// Both kernels meet the bound on whole fields, and each is deterministic.
+    #[test]
+    fn every_kernel_equals_direct(seed in any::<u64>(), kind in 0u8..4, n in 64usize..1500) {
+        let (t, q) = scenario(seed, kind, n);
+        let base = ThreatField::new(&t);
+        for k in kernels() {
+            let f = with_kernel(&base, k);
+            let mut batch = vec![0.0; q.len()];
+            f.costs(&q, &mut batch);
+            for (i, p) in q.iter().enumerate() {
+                let exact = threat_cost_direct(&t, *p);
+                assert_close(batch[i], exact, FIELD_REL_TOL, "kernel vs direct");
+                prop_assert_eq!(batch[i].to_bits(), f.cost(*p).to_bits());
+                let d = if exact.is_finite() && exact > 0.0 { exact } else { 1.0 };
+                for th in [d, d * (1.0 + 1e-9), d * (1.0 - 1e-9)] {
+                    assert_exceedance(&f, *p, th);
+                }
+            }
+        }
+    }
+
+    /// Kernels agree with the term-by-term sum on raw slices of any length to rounding.
+    #[test]
+    fn kernels_equal_plain_sum(seed in any::<u64>(), n in 0usize..40) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let t: Vec<Threat> = (0..n).map(|_| th(rng.random_range(-50.0..50.0), rng.random_range(-50.0..50.0), rng.random_range(1e-3..10.0))).collect();
+        let (xs, ys, ss): (Vec<f64>, Vec<f64>, Vec<f64>) =
+            (t.iter().map(|t| t.position.x).collect(), t.iter().map(|t| t.position.y).collect(), t.iter().map(|t| t.strength).collect());
+        let p = Vec2::new(rng.random_range(-60.0..60.0), rng.random_range(-60.0..60.0));
+        let exact = threat_cost_direct(&t, p);
+        for k in kernels() {
+            let v = k.direct(&xs, &ys, &ss, p);
+            assert_close(v, exact, 64.0 * f64::EPSILON, "kernel");
+            prop_assert_eq!(v.to_bits(), k.direct(&xs, &ys, &ss, p).to_bits());
+        }
     }
 }

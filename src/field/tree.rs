@@ -3,6 +3,7 @@
 //! See the module docs of [`crate::field`] for the method and the error proof; this file holds the
 //! data layout and the arithmetic.
 
+use super::kernel::Kernel;
 use crate::geom::Vec2;
 use crate::scenario::Threat;
 use rayon::prelude::*;
@@ -97,6 +98,8 @@ pub(crate) struct Tree {
     xs: Vec<f64>,
     ys: Vec<f64>,
     ss: Vec<f64>,
+    /// Direct-sum kernel.
+    pub(crate) kernel: Kernel,
 }
 
 impl Tree {
@@ -116,7 +119,7 @@ impl Tree {
         moments.par_chunks_mut(2 * NCOEF).zip(nodes.par_iter()).for_each(|(block, node)| {
             node_moments(node, &xs, &ys, &ss, block);
         });
-        Some(Tree { nodes, moments, xs, ys, ss })
+        Some(Tree { nodes, moments, xs, ys, ss, kernel: Kernel::detect() })
     }
 
     /// Checks the invariants the error proof relies on: children partition their parent's threat
@@ -174,7 +177,7 @@ impl Tree {
 
     /// Eq. 1 by direct summation over all threats of the tree.
     pub(crate) fn direct_all(&self, p: Vec2) -> f64 {
-        direct(&self.xs, &self.ys, &self.ss, p)
+        self.kernel.direct(&self.xs, &self.ys, &self.ss, p)
     }
 
     /// One certified traversal. `low0` is a certified lower bound of the part of `J(p)` not in
@@ -242,7 +245,7 @@ impl Tree {
             }
             if node.right == 0 || cheap_direct {
                 let (a, b) = (node.start as usize, node.end as usize);
-                let v = direct(&self.xs[a..b], &self.ys[a..b], &self.ss[a..b], p);
+                let v = self.kernel.direct(&self.xs[a..b], &self.ys[a..b], &self.ss[a..b], p);
                 est += v;
                 low += v;
                 unvisited -= node.strength;
@@ -334,75 +337,6 @@ fn choose_order(tau: f64, weight: &[f64; ORDER + 1], inv_r4: f64, budget: f64) -
         tp *= tau;
     }
     None
-}
-
-/// Eq. 1 over a slice of threats in structure-of-arrays form. A threat exactly at `p` gives `+inf`.
-///
-/// Terms are added in pairs with one division, `a / x + b / y = (a y + b x) / (x y)` (the
-/// division is the bottleneck): five roundings per pair of non-negative terms, well inside the
-/// per-threat rounding allowance of the module docs. When a product `x y` is not a normal number
-/// (a threat at or extremely near `p`, or absurdly far), the slice is summed plainly instead.
-#[inline]
-pub(crate) fn direct(xs: &[f64], ys: &[f64], ss: &[f64], p: Vec2) -> f64 {
-    let n = xs.len().min(ys.len()).min(ss.len());
-    let (xs, ys, ss) = (&xs[..n], &ys[..n], &ss[..n]);
-    let d4 = |k: usize| {
-        let dx = p.x - xs[k];
-        let dy = p.y - ys[k];
-        let d2 = dx * dx + dy * dy;
-        d2 * d2
-    };
-    let mut acc = [0.0f64; 4];
-    let mut lo = f64::INFINITY;
-    let mut hi = 0.0f64;
-    let chunks = n / 8;
-    for c in 0..chunks {
-        for l in 0..4 {
-            let (i, j) = (8 * c + l, 8 * c + 4 + l);
-            let (x, y) = (d4(i), d4(j));
-            let xy = x * y;
-            lo = lo.min(xy);
-            hi = hi.max(xy);
-            acc[l] += (ss[i] * y + ss[j] * x) / xy;
-        }
-    }
-    if !(lo >= PAIR_MIN && hi <= PAIR_MAX) && chunks > 0 {
-        return direct_plain(xs, ys, ss, p);
-    }
-    let mut tail = 0.0;
-    for k in 8 * chunks..n {
-        tail += ss[k] / d4(k);
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
-/// Products of two `d^4` outside `[PAIR_MIN, PAIR_MAX]` make [`direct`] sum term by term.
-const PAIR_MIN: f64 = 1e-290;
-/// See [`PAIR_MIN`].
-const PAIR_MAX: f64 = 1e290;
-
-/// [`direct`] one division per term (for extreme distances).
-fn direct_plain(xs: &[f64], ys: &[f64], ss: &[f64], p: Vec2) -> f64 {
-    let mut acc = [0.0f64; 4];
-    let n = xs.len().min(ys.len()).min(ss.len());
-    let chunks = n / 4;
-    for c in 0..chunks {
-        for l in 0..4 {
-            let k = 4 * c + l;
-            let dx = p.x - xs[k];
-            let dy = p.y - ys[k];
-            let d2 = dx * dx + dy * dy;
-            acc[l] += ss[k] / (d2 * d2);
-        }
-    }
-    let mut tail = 0.0;
-    for k in 4 * chunks..n {
-        let dx = p.x - xs[k];
-        let dy = p.y - ys[k];
-        let d2 = dx * dx + dy * dy;
-        tail += ss[k] / (d2 * d2);
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// Recursive median split on the longer side of the bounding box; pushes nodes in preorder.

@@ -1,0 +1,208 @@
+//! Direct sums of Eq. 1 over threats in structure-of-arrays form: a portable kernel and an
+//! AVX2 + FMA kernel chosen at run time.
+//!
+//! Both kernels have the same shape: blocks of 8 threats are summed as 4 lanes of pairs with one
+//! division per pair, `a / x + b / y = (a y + b x) / (x y)` (the division is the bottleneck),
+//! then at most one block of 4 with one division per term, then a scalar tail. Each lane has its
+//! own accumulator and the lanes are combined in a fixed order, so a kernel's result depends on
+//! its input only (not on the thread or the caller). The two kernels may differ in the last bits
+//! (FMA rounds once where the portable kernel rounds twice); both are within the rounding bound
+//! of the module docs of [`crate::field`] ("Rounding").
+//!
+//! When a product `x y` of a block is not a normal number in `[PAIR_MIN, PAIR_MAX]` (a threat at
+//! or extremely near the query point, or absurdly far, or NaN), the whole slice is summed term
+//! by term instead, so `s / 0 = +inf` on a threat survives.
+
+use crate::geom::Vec2;
+
+/// Products of two `d^4` outside `[PAIR_MIN, PAIR_MAX]` make the kernels sum term by term.
+const PAIR_MIN: f64 = 1e-290;
+/// See [`PAIR_MIN`].
+const PAIR_MAX: f64 = 1e290;
+
+/// Which direct-sum kernel a field uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Kernel {
+    /// Plain `f64` arithmetic, any target.
+    Portable,
+    /// AVX2 + FMA (4 lanes). Only constructed by [`Kernel::detect`] / [`Kernel::avx2`] after the
+    /// CPU was found to support both.
+    #[cfg(target_arch = "x86_64")]
+    Avx2Fma,
+}
+
+impl Kernel {
+    /// The fastest kernel this CPU supports.
+    pub(crate) fn detect() -> Kernel {
+        Kernel::avx2().unwrap_or(Kernel::Portable)
+    }
+
+    /// The AVX2 + FMA kernel, if this CPU has both.
+    pub(crate) fn avx2() -> Option<Kernel> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                return Some(Kernel::Avx2Fma);
+            }
+        }
+        None
+    }
+
+    /// Eq. 1 over the threats `(xs[k], ys[k])` of strengths `ss[k] > 0` at `p`: `sum s / d^4`.
+    /// A threat exactly at `p` gives `+inf`.
+    #[inline]
+    pub(crate) fn direct(self, xs: &[f64], ys: &[f64], ss: &[f64], p: Vec2) -> f64 {
+        let n = xs.len().min(ys.len()).min(ss.len());
+        let (xs, ys, ss) = (&xs[..n], &ys[..n], &ss[..n]);
+        match self {
+            Kernel::Portable => direct_portable(xs, ys, ss, p),
+            // SAFETY: `Avx2Fma` exists only once `avx2` and `fma` were detected on this CPU.
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2Fma => unsafe { avx2::direct(xs, ys, ss, p) },
+        }
+    }
+}
+
+/// `d^4` of threat `k` (slices of equal length).
+#[inline(always)]
+fn d4(xs: &[f64], ys: &[f64], k: usize, p: Vec2) -> f64 {
+    let dx = p.x - xs[k];
+    let dy = p.y - ys[k];
+    let d2 = dx * dx + dy * dy;
+    d2 * d2
+}
+
+/// The portable kernel (slices of equal length).
+fn direct_portable(xs: &[f64], ys: &[f64], ss: &[f64], p: Vec2) -> f64 {
+    let n = ss.len();
+    let mut acc = [0.0f64; 4];
+    let mut ok = true;
+    let blocks = n / 8;
+    for c in 0..blocks {
+        for l in 0..4 {
+            let (i, j) = (8 * c + l, 8 * c + 4 + l);
+            let (x, y) = (d4(xs, ys, i, p), d4(xs, ys, j, p));
+            let xy = x * y;
+            // False for NaN too.
+            ok &= (PAIR_MIN..=PAIR_MAX).contains(&xy);
+            acc[l] += (ss[i] * y + ss[j] * x) / xy;
+        }
+    }
+    if !ok {
+        return direct_plain(xs, ys, ss, p);
+    }
+    let mut k = 8 * blocks;
+    if n - k >= 4 {
+        for (l, a) in acc.iter_mut().enumerate() {
+            *a += ss[k + l] / d4(xs, ys, k + l, p);
+        }
+        k += 4;
+    }
+    let mut tail = 0.0;
+    for i in k..n {
+        tail += ss[i] / d4(xs, ys, i, p);
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// One division per term, 4 lanes (for extreme distances; slices of equal length).
+fn direct_plain(xs: &[f64], ys: &[f64], ss: &[f64], p: Vec2) -> f64 {
+    let n = ss.len();
+    let mut acc = [0.0f64; 4];
+    let blocks = n / 4;
+    for c in 0..blocks {
+        for (l, a) in acc.iter_mut().enumerate() {
+            let k = 4 * c + l;
+            *a += ss[k] / d4(xs, ys, k, p);
+        }
+    }
+    let mut tail = 0.0;
+    for k in 4 * blocks..n {
+        tail += ss[k] / d4(xs, ys, k, p);
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{PAIR_MAX, PAIR_MIN, direct_plain};
+    use crate::geom::Vec2;
+    use std::arch::x86_64::*;
+
+    /// `d^4` of the 4 threats at `k..k + 4`: `dx = p.x - x`, `d2 = fma(dx, dx, dy * dy)`.
+    #[inline(always)]
+    unsafe fn d4(xs: &[f64], ys: &[f64], k: usize, px: __m256d, py: __m256d) -> __m256d {
+        debug_assert!(k + 4 <= xs.len() && k + 4 <= ys.len());
+        // SAFETY: the caller guarantees `k + 4 <= len` and the CPU features.
+        unsafe {
+            let dx = _mm256_sub_pd(px, _mm256_loadu_pd(xs.as_ptr().add(k)));
+            let dy = _mm256_sub_pd(py, _mm256_loadu_pd(ys.as_ptr().add(k)));
+            let d2 = _mm256_fmadd_pd(dx, dx, _mm256_mul_pd(dy, dy));
+            _mm256_mul_pd(d2, d2)
+        }
+    }
+
+    /// Sum of the 4 lanes in a fixed order: `(l0 + l1) + (l2 + l3)`.
+    #[inline(always)]
+    unsafe fn hsum(v: __m256d) -> f64 {
+        let mut a = [0.0f64; 4];
+        // SAFETY: `a` holds 4 doubles.
+        unsafe { _mm256_storeu_pd(a.as_mut_ptr(), v) };
+        (a[0] + a[1]) + (a[2] + a[3])
+    }
+
+    /// The AVX2 + FMA kernel (slices of equal length).
+    ///
+    /// # Safety
+    /// The CPU must support `avx2` and `fma`.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn direct(xs: &[f64], ys: &[f64], ss: &[f64], p: Vec2) -> f64 {
+        let n = ss.len();
+        debug_assert!(xs.len() == n && ys.len() == n);
+        let px = _mm256_set1_pd(p.x);
+        let py = _mm256_set1_pd(p.y);
+        let lo = _mm256_set1_pd(PAIR_MIN);
+        let hi = _mm256_set1_pd(PAIR_MAX);
+        let mut acc = _mm256_setzero_pd();
+        let mut ok = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+        let blocks = n / 8;
+        for c in 0..blocks {
+            let (i, j) = (8 * c, 8 * c + 4);
+            // SAFETY: `j + 4 <= n`; CPU features by the caller.
+            unsafe {
+                let x = d4(xs, ys, i, px, py);
+                let y = d4(xs, ys, j, px, py);
+                let xy = _mm256_mul_pd(x, y);
+                // Ordered comparisons: NaN fails both.
+                let in_range = _mm256_and_pd(_mm256_cmp_pd::<_CMP_GE_OQ>(xy, lo), _mm256_cmp_pd::<_CMP_LE_OQ>(xy, hi));
+                ok = _mm256_and_pd(ok, in_range);
+                let si = _mm256_loadu_pd(ss.as_ptr().add(i));
+                let sj = _mm256_loadu_pd(ss.as_ptr().add(j));
+                let num = _mm256_fmadd_pd(si, y, _mm256_mul_pd(sj, x));
+                acc = _mm256_add_pd(acc, _mm256_div_pd(num, xy));
+            }
+        }
+        if blocks > 0 && _mm256_movemask_pd(ok) != 0b1111 {
+            return direct_plain(xs, ys, ss, p);
+        }
+        let mut k = 8 * blocks;
+        if n - k >= 4 {
+            // SAFETY: `k + 4 <= n`.
+            unsafe {
+                let x = d4(xs, ys, k, px, py);
+                let s = _mm256_loadu_pd(ss.as_ptr().add(k));
+                acc = _mm256_add_pd(acc, _mm256_div_pd(s, x));
+            }
+            k += 4;
+        }
+        let mut tail = 0.0;
+        for i in k..n {
+            let dx = p.x - xs[i];
+            let dy = p.y - ys[i];
+            let d2 = dx.mul_add(dx, dy * dy);
+            tail += ss[i] / (d2 * d2);
+        }
+        // SAFETY: CPU features by the caller.
+        unsafe { hsum(acc) + tail }
+    }
+}
