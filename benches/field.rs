@@ -190,6 +190,8 @@ fn plan_workload() {
     let c0 = process_cpu_seconds();
     f.costs(&mids, &mut vals);
     let cpu = process_cpu_seconds() - c0;
+    let bs = f.costs_stats(&mids, &mut vals);
+    let k = bs.points as f64;
     let no_fly = dec.iter().filter(|d| d.exceeds).count();
     println!("plan workload, {n} threats: build {:.1} ms", build.as_secs_f64() * 1e3);
     println!(
@@ -199,6 +201,14 @@ fn plan_workload() {
         rayon::current_num_threads(),
         cpu * 1e3,
         stats(&mut |p| f.cost_stats(p).1, &mids)
+    );
+    println!(
+        "  batch (groups of nearby points): per point {:.2} nodes visited, {:.1} expansions, {:.1} direct terms; {} of {} points alone",
+        bs.nodes_visited as f64 / k,
+        bs.expansions as f64 / k,
+        bs.direct_terms as f64 / k,
+        bs.fallbacks,
+        bs.points
     );
     println!(
         "  {} centroids ({no_fly} no-fly), exceedance: {:.1} ms; {}",

@@ -67,9 +67,45 @@
 //! Threats added by [`ThreatField::insert`] wait in a side list summed exactly (and counted in
 //! `L` from the start) until it holds [`SIDE_LIST_MAX`] threats, when the tree is rebuilt.
 //!
-//! Direct sums add terms in pairs with one division, `a / x + b / y = (a y + b x) / (x y)`
-//! (five roundings per pair of non-negative terms, inside the rounding allowance below; extreme
-//! distances, where `x y` is not a normal number, sum term by term).
+//! # Groups of queries
+//!
+//! [`ThreatField::costs`] on a long batch sorts the points along a Z-curve and cuts them into
+//! groups of at most 16 consecutive points, which walk the tree together: one traversal decides
+//! every node once for the whole group. Let `b` be the group's bounding-box centre and `rho` a
+//! radius with `|p - b| <= rho` for each of its points. For a node, `d = |b - c| - rho <= |p - c|`
+//! at every point (triangle inequality; `|b - c|` is deflated and `rho` inflated by `1e-12`
+//! relative, far more than their rounding). If `R < 0.75 d`, every point has `tau_p = R / |p - c|
+//! <= R / d`, and `h_q` and `r^-4` are increasing in `tau` and decreasing in `r`, so the single
+//! bound `W_q d^-4 h_q(R / d)` of the chosen order `q` holds at every point: each point evaluates
+//! the node's expansion at its own `u = p - c` and adds that bound to its own `E` and its own
+//! `L` (as above). Leaves (and nodes where the direct sum is cheaper) are summed directly at each
+//! point; other nodes are opened, nearer child to `b` first. The budget is the fast pass's, with
+//! the smallest running `L` of the group. Summed nodes still partition the threats for every
+//! point, so `|Ĵ_p - J_p| <= E_p` and `L_p <= J_p` per point; a point is answered only if its
+//! certificate `E_p <= eps L_p` holds, and otherwise alone by [`ThreatField::cost`] (fast, then
+//! provable pass). Every batch value is thus within `rel_tol` of `J`. It depends on the point's
+//! group (so, in the last bits, on the batch), never on the thread count; short batches
+//! (under 4096 points) are evaluated point by point and equal [`ThreatField::cost`] bit for bit.
+//! On the `bench plan` workload a group visits a tenth of the nodes per point that single
+//! queries visit, at the price of about 60 % more direct terms and 20 % more expansions.
+//!
+//! # Direct sums
+//!
+//! Direct sums add terms in pairs with one division, `a / x + b / y = (a y + b x) / (x y)`, in
+//! four independent lanes (module `kernel`), with AVX2 + FMA when the CPU has them (detected at
+//! run time) and plain `f64` otherwise; extreme distances, where some `x y` is not a normal number
+//! (or NaN), sum term by term. Per term: `dx`, `dy` one rounding each; `d^2` two (FMA:
+//! `fma(dx, dx, dy * dy)`) or three; `d^4` one more: `d^4` is within `9 u` relative of the real
+//! value (second order neglected, as everywhere here), and so is each real term `s / d^4`
+//! computed from it. A pair then adds `num` (two roundings, both kernels: with FMA the product
+//! `s_j x` and the fused `s_i y + s_j x`; without it the two products and their sum: two per
+//! term either way), `x y` (one) and the division (one): at most `4 u` per term beyond the `9 u`,
+//! all on non-negative quantities (the unpaired block of 4 and the tail: one division, `1 u`).
+//! The lanes and the tail are sums of non-negative terms: `(m - 1) u` relative for `m` terms, in
+//! any order. Every kernel result is therefore within `(m + 13) u` relative of the real sum of
+//! its `m` terms (first order), far inside the per-threat allowance below, whichever kernel runs.
+//! A kernel's result depends only on its input, so both kernels are deterministic (they may
+//! differ from each other in the last bits).
 //!
 //! *Rounding.* All terms are non-negative, so a floating-point sum of `n` of them has relative
 //! error at most `n u` (`u = 2^-53`). A node's moments carry absolute errors at most
@@ -126,7 +162,7 @@ use rayon::prelude::*;
 use std::fmt;
 pub use tree::QueryStats;
 use kernel::Kernel;
-use tree::{Budget, Tree};
+use tree::{Budget, GROUP, Tree};
 
 /// Relative error bound guaranteed by [`ThreatField`] (1e-6): SPEC §2.
 pub const FIELD_REL_TOL: f64 = 1e-6;
@@ -161,6 +197,30 @@ const EXCEEDANCE_PASSES: [f64; 3] = [0.125, 1e-3, 1e-7];
 
 /// Inflation of a computed truncation bound for its own rounding (a few dozen `u` at most).
 const ERR_INFLATION: f64 = 1.0 + 1e-10;
+
+/// Traversal diagnostics summed over a batch (see [`ThreatField::costs_stats`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BatchStats {
+    /// Query points.
+    pub points: usize,
+    /// Tree nodes visited (a node visited once for a group of points counts once).
+    pub nodes_visited: usize,
+    /// Multipole expansions evaluated (one per point and node).
+    pub expansions: usize,
+    /// Threat terms summed directly (one per point and threat).
+    pub direct_terms: usize,
+    /// Points whose shared traversal missed its certificate and that were evaluated alone.
+    pub fallbacks: usize,
+}
+
+impl BatchStats {
+    fn add(&mut self, s: &QueryStats, fallbacks: usize) {
+        self.nodes_visited += s.nodes_visited;
+        self.expansions += s.expansions;
+        self.direct_terms += s.direct_terms;
+        self.fallbacks += fallbacks;
+    }
+}
 
 /// A certified threshold decision (see [`ThreatField::exceedance`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -319,14 +379,113 @@ impl ThreatField {
         (side + sure.est, stats)
     }
 
-    /// [`cost`](Self::cost) at every point, in parallel (rayon). Each entry depends on its point
-    /// only, so the bits do not depend on the thread count.
+    /// [`cost`](Self::cost) at every point, to the same guarantee, in parallel (rayon). Batches
+    /// of at least 4096 points are evaluated in groups of nearby points sharing one traversal
+    /// (module docs, "Groups of queries"): a value then depends on its point and its group, so it
+    /// may differ from [`cost`](Self::cost) in the last bits; it never depends on the thread
+    /// count. Shorter batches equal [`cost`](Self::cost) bit for bit.
     ///
     /// # Panics
     /// If `points` and `out` differ in length (a caller bug).
     pub fn costs(&self, points: &[Vec2], out: &mut [f64]) {
+        self.costs_impl::<false>(points, out);
+    }
+
+    /// [`costs`](Self::costs) with the traversal diagnostics summed over the batch (same
+    /// values, same bits).
+    ///
+    /// # Panics
+    /// If `points` and `out` differ in length (a caller bug).
+    pub fn costs_stats(&self, points: &[Vec2], out: &mut [f64]) -> BatchStats {
+        self.costs_impl::<true>(points, out)
+    }
+
+    fn costs_impl<const STATS: bool>(&self, points: &[Vec2], out: &mut [f64]) -> BatchStats {
         assert_eq!(points.len(), out.len(), "costs: points and out differ in length");
-        self.par_map(points, out, |p| self.cost(p));
+        if points.len() < BATCH_SORT_MIN || self.tree.is_none() {
+            let mut stats = vec![QueryStats::default(); if STATS { points.len() } else { 0 }];
+            if STATS {
+                self.par_map(points, &mut stats, |p| self.cost_stats(p).1);
+            }
+            self.par_map(points, out, |p| self.cost(p));
+            let mut total = BatchStats { points: points.len(), ..BatchStats::default() };
+            for s in &stats {
+                total.add(s, 1);
+            }
+            return total;
+        }
+        let order = morton_order(points);
+        let mut values = vec![0.0; points.len()];
+        let mut stats = vec![BatchStats::default(); if STATS { order.len().div_ceil(GROUP) } else { 0 }];
+        let run = |v: &mut [f64], idx: &[u32]| {
+            let mut ps = [Vec2::ZERO; GROUP];
+            for (p, &i) in ps.iter_mut().zip(idx) {
+                *p = points[i as usize];
+            }
+            self.cost_group::<STATS>(&ps[..idx.len()], v)
+        };
+        if STATS {
+            values.par_chunks_mut(GROUP).zip(order.par_chunks(GROUP)).zip(stats.par_iter_mut()).with_min_len(32).for_each(
+                |((v, idx), s)| *s = run(v, idx),
+            );
+        } else {
+            values.par_chunks_mut(GROUP).zip(order.par_chunks(GROUP)).with_min_len(32).for_each(|(v, idx)| {
+                run(v, idx);
+            });
+        }
+        for (v, &i) in values.iter().zip(&order) {
+            out[i as usize] = *v;
+        }
+        let mut total = BatchStats::default();
+        for s in &stats {
+            total.points += s.points;
+            total.nodes_visited += s.nodes_visited;
+            total.expansions += s.expansions;
+            total.direct_terms += s.direct_terms;
+            total.fallbacks += s.fallbacks;
+        }
+        total
+    }
+
+    /// [`cost`](Self::cost) to the same guarantee at a group of at most [`GROUP`] nearby points,
+    /// with one shared traversal (module docs, "Groups of queries"); a point whose certificate
+    /// fails (or any point, if one is not finite) gets `cost` alone.
+    fn cost_group<const STATS: bool>(&self, ps: &[Vec2], out: &mut [f64]) -> BatchStats {
+        let g = ps.len().min(out.len()).min(GROUP);
+        let mut total = BatchStats { points: g, ..BatchStats::default() };
+        let Some(tree) = &self.tree else {
+            for (p, o) in ps.iter().zip(out.iter_mut()) {
+                *o = self.cost(*p);
+            }
+            return total;
+        };
+        let eps = truncation_budget(self.rel_tol, self.threats.len());
+        let mut acc = [tree::Outcome::default(); GROUP];
+        let mut shared = QueryStats::default();
+        if ps[..g].iter().all(|p| p.is_finite()) {
+            for (a, p) in acc.iter_mut().zip(&ps[..g]) {
+                let side = self.kernel.direct(&self.side_x, &self.side_y, &self.side_s, *p);
+                *a = tree::Outcome { est: side, err: 0.0, low: side, complete: true };
+            }
+            shared.direct_terms += g * self.side_s.len();
+            tree.eval_group(&ps[..g], eps, &mut acc[..g], &mut shared);
+        } else {
+            // Never certified below: every point alone.
+            acc.iter_mut().for_each(|a| a.err = f64::INFINITY);
+        }
+        total.add(&shared, 0);
+        for ((p, o), a) in ps.iter().zip(out.iter_mut()).zip(&acc[..g]) {
+            *o = if a.err <= eps * a.low {
+                a.est
+            } else if STATS {
+                let (v, s) = self.cost_stats(*p);
+                total.add(&s, 1);
+                v
+            } else {
+                self.cost(*p)
+            };
+        }
+        total
     }
 
     /// Whether `J(p) > threshold` (`p` in m, `threshold` in the units of `J`), decided exactly:

@@ -140,9 +140,73 @@ fn batch_is_deterministic_across_thread_counts() {
         out
     };
     let (one, two) = (run(1), run(2));
+    assert!(pts.len() >= BATCH_SORT_MIN, "exercise the grouped path");
+    let mut stats_out = vec![0.0; pts.len()];
+    let stats = f.costs_stats(&pts, &mut stats_out);
+    assert_eq!(stats.points, pts.len());
+    assert!(stats.nodes_visited > 0 && stats.direct_terms > 0, "{stats:?}");
     for (i, p) in pts.iter().enumerate() {
         assert_eq!(one[i].to_bits(), two[i].to_bits());
-        assert_eq!(one[i].to_bits(), f.cost(*p).to_bits());
+        assert_eq!(one[i].to_bits(), stats_out[i].to_bits());
+        assert_close(one[i], threat_cost_direct(&t, *p), FIELD_REL_TOL, "grouped batch");
+    }
+}
+
+/// Groups of nearby points (a random cluster of `GROUP` or fewer at a random scale) meet the
+/// bound with the shared traversal, whichever kernel, and each value is that of a group.
+fn check_groups(t: &[Threat], f: &ThreatField, rng: &mut ChaCha8Rng, side: f64) {
+    for _ in 0..4 {
+        let c = if rng.random_bool(0.5) {
+            t[rng.random_range(0..t.len())].position
+        } else {
+            Vec2::new(rng.random_range(0.0..side), rng.random_range(0.0..side))
+        };
+        let w = side * 10f64.powf(rng.random_range(-6.0..0.0));
+        let g = rng.random_range(1..=GROUP);
+        let mut ps: Vec<Vec2> = (0..g).map(|_| c + Vec2::new(rng.random_range(-w..w), rng.random_range(-w..w))).collect();
+        if rng.random_bool(0.2) {
+            ps[0] = t[rng.random_range(0..t.len())].position;
+        }
+        for k in kernels() {
+            let f = with_kernel(f, k);
+            let mut out = vec![0.0; g];
+            f.cost_group::<false>(&ps, &mut out);
+            let mut again = vec![0.0; g];
+            let st = f.cost_group::<true>(&ps, &mut again);
+            assert_eq!(st.points, g);
+            for (i, p) in ps.iter().enumerate() {
+                assert_close(out[i], threat_cost_direct(t, *p), FIELD_REL_TOL, "group");
+                assert_eq!(out[i].to_bits(), again[i].to_bits());
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(Config {
+        cases: 64,
+        rng_seed: RngSeed::Fixed(0x9a0),
+        failure_persistence: None,
+        .. Config::default()
+    })]
+
+    #[test]
+    fn groups_equal_direct(seed in any::<u64>(), kind in 0u8..4, n in 64usize..1500, extra in 0usize..100) {
+        let (t, q) = scenario(seed, kind, n + extra);
+        let mut f = ThreatField::new(&t[..n]);
+        for x in &t[n..] {
+            f.insert(*x);
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+        let side = q.iter().chain(t.iter().map(|t| &t.position)).fold(1.0f64, |m, p| m.max(p.x.abs()).max(p.y.abs()));
+        check_groups(&t, &f, &mut rng, side);
+        // The scenario's scattered points as one (wide) group.
+        let g = q.len().min(GROUP);
+        let mut out = vec![0.0; g];
+        f.cost_group::<false>(&q[..g], &mut out);
+        for (i, p) in q[..g].iter().enumerate() {
+            assert_close(out[i], threat_cost_direct(&t, *p), FIELD_REL_TOL, "wide group");
+        }
     }
 }
 

@@ -20,6 +20,13 @@ const TAU_MAX: f64 = 0.75;
 const RADIUS_INFLATION: f64 = 1.0 + 1e-12;
 /// Cost of one multipole coefficient in units of one direct term (measured, approximate).
 const COEF_COST: usize = 4;
+/// Most points in a group of [`Tree::eval_group`].
+pub(crate) const GROUP: usize = 16;
+/// Inflation of a group's radius and deflation of a centre distance, so that the computed
+/// `d_min = |b - c| - rho` stays below every `|p - c|` despite rounding (a few `u` each).
+const GROUP_INFLATION: f64 = 1.0 + 1e-12;
+/// See [`GROUP_INFLATION`].
+const GROUP_DEFLATION: f64 = 1.0 - 1e-12;
 /// Deepest possible tree: median splits halve the count, so depth <= log2(n) + 1 < 64.
 const STACK: usize = 64;
 
@@ -80,6 +87,7 @@ pub(crate) enum Budget {
 const KAPPA: f64 = 0.15;
 
 /// Result of one traversal: estimate, certified error bound, certified lower bound.
+#[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Outcome {
     pub est: f64,
     pub err: f64,
@@ -267,6 +275,85 @@ impl Tree {
             sp += 2;
         }
         Outcome { est, err, low, complete }
+    }
+
+    /// One fast-budget traversal shared by a group of nearby points `ps` (at most [`GROUP`]):
+    /// every node is decided once for the whole group, with bounds valid at each of its points
+    /// (module docs of [`crate::field`], "Groups of queries"). `acc[j]` enters holding the side
+    /// list's part of point `j` (est = low = that part, err = 0) and leaves with the point's
+    /// estimate, error bound and lower bound; certification (`err <= eps low`) is the caller's.
+    pub(crate) fn eval_group(&self, ps: &[Vec2], eps: f64, acc: &mut [Outcome], stats: &mut QueryStats) {
+        let g = ps.len().min(acc.len()).min(GROUP);
+        let (ps, acc) = (&ps[..g], &mut acc[..g]);
+        if g == 0 {
+            return;
+        }
+        // Bounding-box centre b and a radius rho >= |p - b| for every point.
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for p in ps {
+            x0 = x0.min(p.x);
+            x1 = x1.max(p.x);
+            y0 = y0.min(p.y);
+            y1 = y1.max(p.y);
+        }
+        let b = Vec2::new(0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        let rho = ps.iter().map(|p| p.dist2(b)).fold(0.0, f64::max).sqrt() * GROUP_INFLATION;
+        let mut stack = [0u32; STACK];
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            let i = stack[sp] as usize;
+            let node = &self.nodes[i];
+            stats.nodes_visited += 1;
+            let count = (node.end - node.start) as usize;
+            let rr = node.radius;
+            // d_min <= |p - c| for every point of the group.
+            let d_min = dist2(node, b).sqrt() * GROUP_DEFLATION - rho;
+            let mut cheap_direct = false;
+            if d_min > 0.0 && rr < TAU_MAX * d_min {
+                let tau = rr / d_min;
+                let d2 = d_min * d_min;
+                let inv_r4 = 1.0 / (d2 * d2);
+                let low = acc.iter().map(|o| o.low).fold(f64::INFINITY, f64::min);
+                let budget = eps * low * KAPPA * tau * tau;
+                if let Some((q, e)) = choose_order(tau, &node.weight, inv_r4, budget) {
+                    let ncoef = (q + 1) * (q + 2) / 2;
+                    cheap_direct = count <= COEF_COST * ncoef;
+                    if !cheap_direct {
+                        for (p, o) in ps.iter().zip(acc.iter_mut()) {
+                            let (ux, uy) = (p.x - node.cx, p.y - node.cy);
+                            let r2 = ux * ux + uy * uy;
+                            let v = self.expand(i, ux, uy, 1.0 / (r2 * r2), q);
+                            let rp = r2.sqrt() + rr;
+                            let lower_interval = node.strength / (rp * rp).powi(2);
+                            o.est += v;
+                            o.err += e;
+                            o.low += lower_interval.max(v - e);
+                        }
+                        stats.expansions += g;
+                        continue;
+                    }
+                }
+            }
+            if node.right == 0 || cheap_direct {
+                let (a, z) = (node.start as usize, node.end as usize);
+                for (p, o) in ps.iter().zip(acc.iter_mut()) {
+                    let v = self.kernel.direct(&self.xs[a..z], &self.ys[a..z], &self.ss[a..z], *p);
+                    o.est += v;
+                    o.low += v;
+                }
+                stats.direct_terms += g * count;
+                continue;
+            }
+            let left = i + 1;
+            let right = node.right as usize;
+            let dl = dist2(&self.nodes[left], b);
+            let dr = dist2(&self.nodes[right], b);
+            let (near, far) = if dl <= dr { (left, right) } else { (right, left) };
+            stack[sp] = far as u32;
+            stack[sp + 1] = near as u32;
+            sp += 2;
+        }
     }
 
     /// The order-`q` expansion of node `i` at `u = p - c`: `|u|^-4 sum_{n,m<=q} a_n conj(a_m) M~_nm`
