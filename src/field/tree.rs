@@ -320,10 +320,27 @@ impl Tree {
                     let ncoef = (q + 1) * (q + 2) / 2;
                     cheap_direct = count <= COEF_COST * ncoef;
                     if !cheap_direct {
-                        for (p, o) in ps.iter().zip(acc.iter_mut()) {
+                        let mom = &self.moments[i * 2 * NCOEF..(i + 1) * 2 * NCOEF];
+                        let mut vals = [0.0f64; GROUP];
+                        let mut done = 0;
+                        while done < g {
+                            // Lanes past the group repeat its last point (results unused).
+                            let lane = |l: usize| ps[(done + l).min(g - 1)];
+                            let ux = [0, 1, 2, 3].map(|l| lane(l).x - node.cx);
+                            let uy = [0, 1, 2, 3].map(|l| lane(l).y - node.cy);
+                            let Some(v4) = self.kernel.expand4(mom, node.scale, ux, uy, q) else { break };
+                            let n = (g - done).min(4);
+                            vals[done..done + n].copy_from_slice(&v4[..n]);
+                            done += n;
+                        }
+                        for (p, v) in ps[done..].iter().zip(vals[done..g].iter_mut()) {
                             let (ux, uy) = (p.x - node.cx, p.y - node.cy);
                             let r2 = ux * ux + uy * uy;
-                            let v = self.expand(i, ux, uy, 1.0 / (r2 * r2), q);
+                            *v = self.expand(i, ux, uy, 1.0 / (r2 * r2), q);
+                        }
+                        for ((p, o), &v) in ps.iter().zip(acc.iter_mut()).zip(&vals[..g]) {
+                            let (ux, uy) = (p.x - node.cx, p.y - node.cy);
+                            let r2 = ux * ux + uy * uy;
                             let rp = r2.sqrt() + rr;
                             let lower_interval = node.strength / (rp * rp).powi(2);
                             o.est += v;
