@@ -88,6 +88,51 @@ impl Kernel {
     }
 }
 
+/// Most points [`Kernel::direct_many`] takes at once.
+pub(crate) const MANY: usize = 16;
+
+impl Kernel {
+    /// [`Kernel::direct`] at up to [`MANY`] points at once: `out[j]` = the sum at `ps[j]` (for
+    /// `j < ps.len()`). The AVX2 kernel puts points in lanes and runs over the threats (pairs
+    /// with one division, as [`Kernel::direct`], then a single last threat); if any product
+    /// `x y` of any point is out of range, every point is summed by [`Kernel::direct`] instead.
+    /// The portable kernel is [`Kernel::direct`] point by point.
+    #[inline]
+    pub(crate) fn direct_many(self, xs: &[f64], ys: &[f64], ss: &[f64], ps: &[Vec2], out: &mut [f64]) {
+        let n = xs.len().min(ys.len()).min(ss.len());
+        let (xs, ys, ss) = (&xs[..n], &ys[..n], &ss[..n]);
+        let g = ps.len().min(out.len()).min(MANY);
+        #[cfg(target_arch = "x86_64")]
+        if self == Kernel::Avx2Fma && g > 0 {
+            let mut px = [0.0f64; MANY];
+            let mut py = [0.0f64; MANY];
+            for l in 0..MANY {
+                let p = ps[l.min(g - 1)];
+                px[l] = p.x;
+                py[l] = p.y;
+            }
+            let mut v = [0.0f64; MANY];
+            // SAFETY: `Avx2Fma` exists only once `avx2` and `fma` were detected; slices of equal
+            // length.
+            let ok = unsafe {
+                match g.div_ceil(4) {
+                    1 => avx2::direct_many::<1>(xs, ys, ss, &px, &py, &mut v),
+                    2 => avx2::direct_many::<2>(xs, ys, ss, &px, &py, &mut v),
+                    3 => avx2::direct_many::<3>(xs, ys, ss, &px, &py, &mut v),
+                    _ => avx2::direct_many::<4>(xs, ys, ss, &px, &py, &mut v),
+                }
+            };
+            if ok {
+                out[..g].copy_from_slice(&v[..g]);
+                return;
+            }
+        }
+        for (o, p) in out[..g].iter_mut().zip(ps) {
+            *o = self.direct(xs, ys, ss, *p);
+        }
+    }
+}
+
 /// `d^4` of threat `k` (slices of equal length).
 #[inline(always)]
 fn d4(xs: &[f64], ys: &[f64], k: usize, p: Vec2) -> f64 {
@@ -218,6 +263,73 @@ mod avx2 {
             let mut out = [0.0f64; 4];
             _mm256_storeu_pd(out.as_mut_ptr(), _mm256_mul_pd(total, inv_r4));
             out
+        }
+    }
+
+    /// See [`super::Kernel::direct_many`]: `4 NV` points in lanes; false (and `out` unusable)
+    /// if some product is out of range.
+    ///
+    /// # Safety
+    /// The CPU must support `avx2` and `fma`; `xs`, `ys`, `ss` of equal length.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn direct_many<const NV: usize>(
+        xs: &[f64],
+        ys: &[f64],
+        ss: &[f64],
+        px: &[f64; super::MANY],
+        py: &[f64; super::MANY],
+        out: &mut [f64; super::MANY],
+    ) -> bool {
+        let n = ss.len();
+        debug_assert!(xs.len() == n && ys.len() == n && NV <= 4);
+        // SAFETY (whole body): threat indices below `n`, lane loads/stores within the 16-double
+        // arrays (`NV <= 4`); CPU features by the caller.
+        unsafe {
+            let mut pxv = [_mm256_setzero_pd(); NV];
+            let mut pyv = [_mm256_setzero_pd(); NV];
+            for v in 0..NV {
+                pxv[v] = _mm256_loadu_pd(px.as_ptr().add(4 * v));
+                pyv[v] = _mm256_loadu_pd(py.as_ptr().add(4 * v));
+            }
+            let lo = _mm256_set1_pd(PAIR_MIN);
+            let hi = _mm256_set1_pd(PAIR_MAX);
+            let mut ok = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+            let mut acc = [_mm256_setzero_pd(); NV];
+            let d4 = |x: __m256d, y: __m256d, v: usize| {
+                let dx = _mm256_sub_pd(pxv[v], x);
+                let dy = _mm256_sub_pd(pyv[v], y);
+                let d2 = _mm256_fmadd_pd(dx, dx, _mm256_mul_pd(dy, dy));
+                _mm256_mul_pd(d2, d2)
+            };
+            for c in 0..n / 2 {
+                let (i, j) = (2 * c, 2 * c + 1);
+                let (xi, yi, si) = (_mm256_set1_pd(xs[i]), _mm256_set1_pd(ys[i]), _mm256_set1_pd(ss[i]));
+                let (xj, yj, sj) = (_mm256_set1_pd(xs[j]), _mm256_set1_pd(ys[j]), _mm256_set1_pd(ss[j]));
+                for v in 0..NV {
+                    let x = d4(xi, yi, v);
+                    let y = d4(xj, yj, v);
+                    let xy = _mm256_mul_pd(x, y);
+                    let in_range =
+                        _mm256_and_pd(_mm256_cmp_pd::<_CMP_GE_OQ>(xy, lo), _mm256_cmp_pd::<_CMP_LE_OQ>(xy, hi));
+                    ok = _mm256_and_pd(ok, in_range);
+                    let num = _mm256_fmadd_pd(si, y, _mm256_mul_pd(sj, x));
+                    acc[v] = _mm256_add_pd(acc[v], _mm256_div_pd(num, xy));
+                }
+            }
+            if _mm256_movemask_pd(ok) != 0b1111 {
+                return false;
+            }
+            if n % 2 == 1 {
+                let k = n - 1;
+                let (xk, yk, sk) = (_mm256_set1_pd(xs[k]), _mm256_set1_pd(ys[k]), _mm256_set1_pd(ss[k]));
+                for v in 0..NV {
+                    acc[v] = _mm256_add_pd(acc[v], _mm256_div_pd(sk, d4(xk, yk, v)));
+                }
+            }
+            for v in 0..NV {
+                _mm256_storeu_pd(out.as_mut_ptr().add(4 * v), acc[v]);
+            }
+            true
         }
     }
 

@@ -21,7 +21,7 @@ const RADIUS_INFLATION: f64 = 1.0 + 1e-12;
 /// Cost of one multipole coefficient in units of one direct term (measured, approximate).
 const COEF_COST: usize = 4;
 /// Most points in a group of [`Tree::eval_group`].
-pub(crate) const GROUP: usize = 16;
+pub(crate) const GROUP: usize = super::kernel::MANY;
 /// Inflation of a group's radius and deflation of a centre distance, so that the computed
 /// `d_min = |b - c| - rho` stays below every `|p - c|` despite rounding (a few `u` each).
 const GROUP_INFLATION: f64 = 1.0 + 1e-12;
@@ -354,8 +354,9 @@ impl Tree {
             }
             if node.right == 0 || cheap_direct {
                 let (a, z) = (node.start as usize, node.end as usize);
-                for (p, o) in ps.iter().zip(acc.iter_mut()) {
-                    let v = self.kernel.direct(&self.xs[a..z], &self.ys[a..z], &self.ss[a..z], *p);
+                let mut vals = [0.0f64; GROUP];
+                self.kernel.direct_many(&self.xs[a..z], &self.ys[a..z], &self.ss[a..z], ps, &mut vals);
+                for (o, &v) in acc.iter_mut().zip(&vals[..g]) {
                     o.est += v;
                     o.low += v;
                 }
