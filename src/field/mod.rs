@@ -8,7 +8,7 @@
 //! # Method
 //!
 //! Threats of positive strength go into a kd-tree (median split on the longer side, leaves of at
-//! most 16). Every node stores its centre `c` (the bounding-box centre), a radius `R` with
+//! most 32). Every node stores its centre `c` (the bounding-box centre), a radius `R` with
 //! `|w_k - c| <= R` for each of its threats `w_k`, its total strength `S`, and the complex
 //! moments `M_nm = sum_k s_k delta_k^n conj(delta_k)^m`, `delta_k = w_k - c`, `0 <= n, m <= 10`
 //! (stored scaled by `R^(n+m)`, for `m <= n` only: `M_mn = conj(M_nm)`).
@@ -77,8 +77,9 @@
 //! relative, far more than their rounding). If `R < 0.75 d`, every point has `tau_p = R / |p - c|
 //! <= R / d`, and `h_q` and `r^-4` are increasing in `tau` and decreasing in `r`, so the single
 //! bound `W_q d^-4 h_q(R / d)` of the chosen order `q` holds at every point: each point evaluates
-//! the node's expansion at its own `u = p - c` and adds that bound to its own `E` and its own
-//! `L` (as above). Leaves (and nodes where the direct sum is cheaper) are summed directly at each
+//! the node's expansion at its own `u = p - c` and adds that bound to its own `E`; its `L` gets
+//! `max(S / (d' + R)^4, value - bound)` with `d' = |b - c| + rho >= |p - c|` (inflated likewise),
+//! one interval bound for the whole group. Leaves (and nodes where the direct sum is cheaper) are summed directly at each
 //! point; other nodes are opened, nearer child to `b` first. The budget is the fast pass's, with
 //! the smallest running `L` of the group. Summed nodes still partition the threats for every
 //! point, so `|Ĵ_p - J_p| <= E_p` and `L_p <= J_p` per point; a point is answered only if its
@@ -86,8 +87,13 @@
 //! provable pass). Every batch value is thus within `rel_tol` of `J`. It depends on the point's
 //! group (so, in the last bits, on the batch), never on the thread count; short batches
 //! (under 4096 points) are evaluated point by point and equal [`ThreatField::cost`] bit for bit.
-//! On the `bench plan` workload a group visits a tenth of the nodes per point that single
-//! queries visit, at the price of about 60 % more direct terms and 20 % more expansions.
+//! With AVX2 a node's expansion is evaluated at 4 points of the group at once, and a direct
+//! sum runs over the threats with the group's points in the lanes (pairs per division as below;
+//! if any product is out of range, point by point instead). Each lane's arithmetic is that of
+//! its own point, so the rounding bounds below hold unchanged (an FMA rounds once, never more
+//! often than the product and sum it replaces). On the `bench plan` workload a group visits a
+//! tenth of the nodes per point that single queries visit, with about 20 % more expansions and
+//! as many direct terms (100k threats: 11 nodes, 39 expansions, 1770 direct terms per point).
 //!
 //! # Direct sums
 //!

@@ -13,13 +13,14 @@ pub(crate) const ORDER: usize = 10;
 /// Number of stored moments `M_nm`, `0 <= m <= n <= ORDER`.
 const NCOEF: usize = (ORDER + 1) * (ORDER + 2) / 2;
 /// Most threats in a leaf.
-const LEAF_SIZE: usize = 16;
+const LEAF_SIZE: usize = 32;
 /// Largest `tau = R / |p - c|` at which a node may be expanded; nearer nodes are opened.
 const TAU_MAX: f64 = 0.75;
 /// Relative inflation of each node radius, so that `|delta_k| <= R` survives rounding.
 const RADIUS_INFLATION: f64 = 1.0 + 1e-12;
-/// Cost of one multipole coefficient in units of one direct term (measured, approximate).
-const COEF_COST: usize = 4;
+/// Cost of one multipole coefficient in units of one direct term (measured on the `bench plan`
+/// workload with the AVX2 kernels, approximate; only speed depends on it).
+const COEF_COST: usize = 2;
 /// Most points in a group of [`Tree::eval_group`].
 pub(crate) const GROUP: usize = super::kernel::MANY;
 /// Inflation of a group's radius and deflation of a centre distance, so that the computed
@@ -338,11 +339,10 @@ impl Tree {
                             let r2 = ux * ux + uy * uy;
                             *v = self.expand(i, ux, uy, 1.0 / (r2 * r2), q);
                         }
-                        for ((p, o), &v) in ps.iter().zip(acc.iter_mut()).zip(&vals[..g]) {
-                            let (ux, uy) = (p.x - node.cx, p.y - node.cy);
-                            let r2 = ux * ux + uy * uy;
-                            let rp = r2.sqrt() + rr;
-                            let lower_interval = node.strength / (rp * rp).powi(2);
+                        // |p - c| + R <= d_max + R at every point: one interval bound for all.
+                        let d_max = (dist2(node, b).sqrt() + rho) * GROUP_INFLATION + rr;
+                        let lower_interval = node.strength / (d_max * d_max).powi(2) * GROUP_DEFLATION;
+                        for (o, &v) in acc.iter_mut().zip(&vals[..g]) {
                             o.est += v;
                             o.err += e;
                             o.low += lower_interval.max(v - e);
