@@ -124,11 +124,12 @@ impl Tree {
         let ys: Vec<f64> = pts.iter().map(|t| t.position.y).collect();
         let ss: Vec<f64> = pts.iter().map(|t| t.strength).collect();
         nodes.par_iter_mut().for_each(|node| node_weights(node, &xs, &ys, &ss));
+        let kernel = Kernel::detect();
         let mut moments = vec![0.0; nodes.len() * 2 * NCOEF];
         moments.par_chunks_mut(2 * NCOEF).zip(nodes.par_iter()).for_each(|(block, node)| {
-            node_moments(node, &xs, &ys, &ss, block);
+            node_moments(node, &xs, &ys, &ss, block, kernel);
         });
-        Some(Tree { nodes, moments, xs, ys, ss, kernel: Kernel::detect() })
+        Some(Tree { nodes, moments, xs, ys, ss, kernel })
     }
 
     /// Checks the invariants the error proof relies on: children partition their parent's threat
@@ -518,31 +519,78 @@ fn node_weights(node: &mut Node, xs: &[f64], ys: &[f64], ss: &[f64]) {
     node.weight = w;
 }
 
-/// Scaled moments of one node, summed directly over its threats.
-fn node_moments(node: &Node, xs: &[f64], ys: &[f64], ss: &[f64], block: &mut [f64]) {
+/// Scaled moments of one node, summed directly over its threats (4 threats at a time in lanes,
+/// the lanes added at the end in a fixed order: still a sum of the same products, so the rounding
+/// bound of the module docs holds). Compiled twice, with AVX2 + FMA when the CPU has them.
+fn node_moments(node: &Node, xs: &[f64], ys: &[f64], ss: &[f64], block: &mut [f64], kernel: Kernel) {
+    match kernel {
+        Kernel::Portable => node_moments_body(node, xs, ys, ss, block),
+        // SAFETY: `Avx2Fma` exists only once `avx2` and `fma` were detected on this CPU.
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2Fma => unsafe { node_moments_avx2(node, xs, ys, ss, block) },
+    }
+}
+
+/// [`node_moments_body`] compiled for AVX2 + FMA.
+///
+/// # Safety
+/// The CPU must support `avx2` and `fma`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn node_moments_avx2(node: &Node, xs: &[f64], ys: &[f64], ss: &[f64], block: &mut [f64]) {
+    node_moments_body(node, xs, ys, ss, block);
+}
+
+#[inline(always)]
+fn node_moments_body(node: &Node, xs: &[f64], ys: &[f64], ss: &[f64], block: &mut [f64]) {
+    const L: usize = 4;
     let inv = 1.0 / node.scale;
-    let mut pr = [0.0f64; ORDER + 1];
-    let mut pi = [0.0f64; ORDER + 1];
-    for k in node.start as usize..node.end as usize {
-        let tr = (xs[k] - node.cx) * inv;
-        let ti = (ys[k] - node.cy) * inv;
-        let s = ss[k];
-        let (mut a, mut b) = (1.0, 0.0);
+    let mut acc = [[0.0f64; L]; 2 * NCOEF];
+    let (start, end) = (node.start as usize, node.end as usize);
+    let mut k = start;
+    while k < end {
+        let mut tr = [0.0f64; L];
+        let mut ti = [0.0f64; L];
+        let mut s = [0.0f64; L];
+        for l in 0..L.min(end - k) {
+            tr[l] = (xs[k + l] - node.cx) * inv;
+            ti[l] = (ys[k + l] - node.cy) * inv;
+            s[l] = ss[k + l];
+        }
+        // Lanes past the end have s = 0 and t = 0: they add exact zeros.
+        let mut pr = [[0.0f64; L]; ORDER + 1];
+        let mut pi = [[0.0f64; L]; ORDER + 1];
+        let (mut a, mut b) = ([1.0f64; L], [0.0f64; L]);
         for n in 0..=ORDER {
             pr[n] = a;
             pi[n] = b;
-            let t = a * tr - b * ti;
-            b = a * ti + b * tr;
-            a = t;
+            for l in 0..L {
+                let t = a[l] * tr[l] - b[l] * ti[l];
+                b[l] = a[l] * ti[l] + b[l] * tr[l];
+                a[l] = t;
+            }
         }
         for n in 0..=ORDER {
             let base = 2 * idx(n, 0);
-            let (snr, sni) = (s * pr[n], s * pi[n]);
+            let mut snr = [0.0f64; L];
+            let mut sni = [0.0f64; L];
+            for l in 0..L {
+                snr[l] = s[l] * pr[n][l];
+                sni[l] = s[l] * pi[n][l];
+            }
             for m in 0..=n {
                 // s t^n conj(t^m)
-                block[base + 2 * m] += snr * pr[m] + sni * pi[m];
-                block[base + 2 * m + 1] += sni * pr[m] - snr * pi[m];
+                let (re, im) = acc.split_at_mut(base + 2 * m + 1);
+                let (re, im) = (&mut re[base + 2 * m], &mut im[0]);
+                for l in 0..L {
+                    re[l] += snr[l] * pr[m][l] + sni[l] * pi[m][l];
+                    im[l] += sni[l] * pr[m][l] - snr[l] * pi[m][l];
+                }
             }
         }
+        k += L;
+    }
+    for (b, a) in block.iter_mut().zip(&acc) {
+        *b = (a[0] + a[1]) + (a[2] + a[3]);
     }
 }
