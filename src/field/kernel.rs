@@ -63,27 +63,45 @@ impl Kernel {
     }
 }
 
-/// Most multipole order [`Kernel::expand4`] handles (that of the tree).
+/// Most multipole order [`Kernel::expand_many`] handles (that of the tree).
 pub(crate) const MAX_ORDER: usize = super::tree::ORDER;
 
 impl Kernel {
-    /// The order-`q` expansion of one node at 4 points, `u_j = (ux[j], uy[j]) = p_j - c`:
-    /// `|u|^-4 sum_{n,m<=q} a_n conj(a_m) M~_nm`, `a_n = (n + 1) w^n`, `w = scale / u`, with the
-    /// moments `mom` laid out as in the tree (`M~_nm`, `m <= n`, at complex index
-    /// `n (n + 1) / 2 + m`, re/im interleaved). `None` for the portable kernel (the caller
-    /// evaluates point by point). Each lane depends on its own point only.
+    /// The order-`q` expansion of one node at up to [`MANY`] points, `u_j = (ux[j], uy[j]) =
+    /// p_j - c` (`g` of them, `g <= MANY`): `|u|^-4 sum_{n,m<=q} a_n conj(a_m) M~_nm`,
+    /// `a_n = (n + 1) w^n`, `w = scale / u`, with the moments `mom` laid out as in the tree
+    /// (`M~_nm`, `m <= n`, at complex index `n (n + 1) / 2 + m`, re/im interleaved). `false` for
+    /// the portable kernel (the caller evaluates point by point). Each lane depends on its own
+    /// point only.
     #[inline]
-    pub(crate) fn expand4(self, mom: &[f64], scale: f64, ux: [f64; 4], uy: [f64; 4], q: usize) -> Option<[f64; 4]> {
+    pub(crate) fn expand_many(
+        self,
+        mom: &[f64],
+        scale: f64,
+        ux: &[f64; MANY],
+        uy: &[f64; MANY],
+        g: usize,
+        q: usize,
+        out: &mut [f64; MANY],
+    ) -> bool {
         let q = q.min(MAX_ORDER);
-        if mom.len() < (q + 1) * (q + 2) {
-            return None;
+        if mom.len() < (q + 1) * (q + 2) || g == 0 {
+            return false;
         }
         match self {
-            Kernel::Portable => None,
+            Kernel::Portable => false,
             // SAFETY: `Avx2Fma` exists only once `avx2` and `fma` were detected; `mom` is long
             // enough for order `q` (checked above).
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2Fma => Some(unsafe { avx2::expand4(mom, scale, ux, uy, q) }),
+            Kernel::Avx2Fma => unsafe {
+                match g.div_ceil(4) {
+                    1 => avx2::expand_many::<1>(mom, scale, ux, uy, q, out),
+                    2 => avx2::expand_many::<2>(mom, scale, ux, uy, q, out),
+                    3 => avx2::expand_many::<3>(mom, scale, ux, uy, q, out),
+                    _ => avx2::expand_many::<4>(mom, scale, ux, uy, q, out),
+                }
+                true
+            },
         }
     }
 }
@@ -212,57 +230,74 @@ mod avx2 {
         }
     }
 
-    /// See [`super::Kernel::expand4`].
+    /// See [`super::Kernel::expand_many`]: `4 NV` points in lanes.
     ///
     /// # Safety
-    /// The CPU must support `avx2` and `fma`; `q <= MAX_ORDER` and `mom.len() >= (q+1)(q+2)`.
+    /// The CPU must support `avx2` and `fma`; `q <= MAX_ORDER`, `mom.len() >= (q+1)(q+2)`,
+    /// `NV <= 4`.
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn expand4(mom: &[f64], scale: f64, ux: [f64; 4], uy: [f64; 4], q: usize) -> [f64; 4] {
+    pub(super) unsafe fn expand_many<const NV: usize>(
+        mom: &[f64],
+        scale: f64,
+        ux: &[f64; super::MANY],
+        uy: &[f64; super::MANY],
+        q: usize,
+        out: &mut [f64; super::MANY],
+    ) {
         const N: usize = super::MAX_ORDER + 1;
-        debug_assert!(q < N && mom.len() >= (q + 1) * (q + 2));
-        // SAFETY (whole body): loads and stores stay within `ux`, `uy`, `out` (4 doubles each)
-        // and `mom` (indices below `(q + 1) (q + 2)`); CPU features by the caller.
+        debug_assert!(q < N && mom.len() >= (q + 1) * (q + 2) && NV <= 4);
+        // SAFETY (whole body): lane loads/stores within the 16-double arrays (`NV <= 4`), `mom`
+        // indices below `(q + 1) (q + 2)`; CPU features by the caller.
         unsafe {
-            let ux = _mm256_loadu_pd(ux.as_ptr());
-            let uy = _mm256_loadu_pd(uy.as_ptr());
-            let r2 = _mm256_fmadd_pd(ux, ux, _mm256_mul_pd(uy, uy));
-            // w = scale / u = scale conj(u) / |u|^2.
-            let k = _mm256_div_pd(_mm256_set1_pd(scale), r2);
-            let wr = _mm256_mul_pd(k, ux);
-            let wi = _mm256_sub_pd(_mm256_setzero_pd(), _mm256_mul_pd(k, uy));
-            let mut ar = [_mm256_setzero_pd(); N];
-            let mut ai = [_mm256_setzero_pd(); N];
-            let (mut pr, mut pi) = (_mm256_set1_pd(1.0), _mm256_setzero_pd());
-            for n in 0..=q {
-                let c = _mm256_set1_pd((n + 1) as f64);
-                ar[n] = _mm256_mul_pd(c, pr);
-                ai[n] = _mm256_mul_pd(c, pi);
-                let t = _mm256_fmsub_pd(pr, wr, _mm256_mul_pd(pi, wi));
-                pi = _mm256_fmadd_pd(pr, wi, _mm256_mul_pd(pi, wr));
-                pr = t;
+            let zero = _mm256_setzero_pd();
+            let mut ar = [[zero; NV]; N];
+            let mut ai = [[zero; NV]; N];
+            let mut r2 = [zero; NV];
+            for v in 0..NV {
+                let x = _mm256_loadu_pd(ux.as_ptr().add(4 * v));
+                let y = _mm256_loadu_pd(uy.as_ptr().add(4 * v));
+                r2[v] = _mm256_fmadd_pd(x, x, _mm256_mul_pd(y, y));
+                // w = scale / u = scale conj(u) / |u|^2.
+                let k = _mm256_div_pd(_mm256_set1_pd(scale), r2[v]);
+                let wr = _mm256_mul_pd(k, x);
+                let wi = _mm256_sub_pd(zero, _mm256_mul_pd(k, y));
+                let (mut pr, mut pi) = (_mm256_set1_pd(1.0), zero);
+                for n in 0..=q {
+                    let c = _mm256_set1_pd((n + 1) as f64);
+                    ar[n][v] = _mm256_mul_pd(c, pr);
+                    ai[n][v] = _mm256_mul_pd(c, pi);
+                    let t = _mm256_fmsub_pd(pr, wr, _mm256_mul_pd(pi, wi));
+                    pi = _mm256_fmadd_pd(pr, wi, _mm256_mul_pd(pi, wr));
+                    pr = t;
+                }
             }
-            let mut total = _mm256_setzero_pd();
+            let mut total = [zero; NV];
             let two = _mm256_set1_pd(2.0);
             let m0 = mom.as_ptr();
             for n in 0..=q {
                 let base = n * (n + 1);
-                let (mut sr, mut si) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+                let mut sr = [zero; NV];
+                let mut si = [zero; NV];
                 for m in 0..n {
                     let mr = _mm256_set1_pd(*m0.add(base + 2 * m));
                     let mi = _mm256_set1_pd(*m0.add(base + 2 * m + 1));
-                    // conj(a_m) M_nm
-                    sr = _mm256_fmadd_pd(ar[m], mr, _mm256_fmadd_pd(ai[m], mi, sr));
-                    si = _mm256_fmadd_pd(ar[m], mi, _mm256_fnmadd_pd(ai[m], mr, si));
+                    for v in 0..NV {
+                        // conj(a_m) M_nm
+                        sr[v] = _mm256_fmadd_pd(ar[m][v], mr, _mm256_fmadd_pd(ai[m][v], mi, sr[v]));
+                        si[v] = _mm256_fmadd_pd(ar[m][v], mi, _mm256_fnmadd_pd(ai[m][v], mr, si[v]));
+                    }
                 }
-                let re = _mm256_fmsub_pd(ar[n], sr, _mm256_mul_pd(ai[n], si));
                 let mnn = _mm256_set1_pd(*m0.add(base + 2 * n));
-                let norm = _mm256_fmadd_pd(ar[n], ar[n], _mm256_mul_pd(ai[n], ai[n]));
-                total = _mm256_add_pd(total, _mm256_fmadd_pd(two, re, _mm256_mul_pd(norm, mnn)));
+                for v in 0..NV {
+                    let re = _mm256_fmsub_pd(ar[n][v], sr[v], _mm256_mul_pd(ai[n][v], si[v]));
+                    let norm = _mm256_fmadd_pd(ar[n][v], ar[n][v], _mm256_mul_pd(ai[n][v], ai[n][v]));
+                    total[v] = _mm256_add_pd(total[v], _mm256_fmadd_pd(two, re, _mm256_mul_pd(norm, mnn)));
+                }
             }
-            let inv_r4 = _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_mul_pd(r2, r2));
-            let mut out = [0.0f64; 4];
-            _mm256_storeu_pd(out.as_mut_ptr(), _mm256_mul_pd(total, inv_r4));
-            out
+            for v in 0..NV {
+                let inv_r4 = _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_mul_pd(r2[v], r2[v]));
+                _mm256_storeu_pd(out.as_mut_ptr().add(4 * v), _mm256_mul_pd(total[v], inv_r4));
+            }
         }
     }
 

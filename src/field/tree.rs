@@ -324,21 +324,20 @@ impl Tree {
                     if !cheap_direct {
                         let mom = &self.moments[i * 2 * NCOEF..(i + 1) * 2 * NCOEF];
                         let mut vals = [0.0f64; GROUP];
-                        let mut done = 0;
-                        while done < g {
+                        let mut ux = [0.0f64; GROUP];
+                        let mut uy = [0.0f64; GROUP];
+                        for l in 0..GROUP {
                             // Lanes past the group repeat its last point (results unused).
-                            let lane = |l: usize| ps[(done + l).min(g - 1)];
-                            let ux = [0, 1, 2, 3].map(|l| lane(l).x - node.cx);
-                            let uy = [0, 1, 2, 3].map(|l| lane(l).y - node.cy);
-                            let Some(v4) = self.kernel.expand4(mom, node.scale, ux, uy, q) else { break };
-                            let n = (g - done).min(4);
-                            vals[done..done + n].copy_from_slice(&v4[..n]);
-                            done += n;
+                            let p = ps[l.min(g - 1)];
+                            ux[l] = p.x - node.cx;
+                            uy[l] = p.y - node.cy;
                         }
-                        for (p, v) in ps[done..].iter().zip(vals[done..g].iter_mut()) {
-                            let (ux, uy) = (p.x - node.cx, p.y - node.cy);
-                            let r2 = ux * ux + uy * uy;
-                            *v = self.expand(i, ux, uy, 1.0 / (r2 * r2), q);
+                        if !self.kernel.expand_many(mom, node.scale, &ux, &uy, g, q, &mut vals) {
+                            for (p, v) in ps.iter().zip(vals.iter_mut()) {
+                                let (ux, uy) = (p.x - node.cx, p.y - node.cy);
+                                let r2 = ux * ux + uy * uy;
+                                *v = self.expand(i, ux, uy, 1.0 / (r2 * r2), q);
+                            }
                         }
                         // |p - c| + R <= d_max + R at every point: one interval bound for all.
                         let d_max = (dist2(node, b).sqrt() + rho) * GROUP_INFLATION + rr;
