@@ -87,9 +87,9 @@
 //! provable pass). Every batch value is thus within `rel_tol` of `J`. It depends on the point's
 //! group (so, in the last bits, on the batch), never on the thread count; short batches
 //! (under 4096 points) are evaluated point by point and equal [`ThreatField::cost`] bit for bit.
-//! With AVX2 a node's expansion is evaluated at all points of the group at once (4 per vector), and a direct
-//! sum runs over the threats with the group's points in the lanes (pairs per division as below;
-//! if any product is out of range, point by point instead). Each lane's arithmetic is that of
+//! With AVX2 a node's expansion is evaluated at all points of the group at once (4 per vector),
+//! and a direct sum runs over the threats with the group's points in the lanes (pairs per
+//! division as below; if any product is out of range, point by point instead). Each lane's arithmetic is that of
 //! its own point, so the rounding bounds below hold unchanged (an FMA rounds once, never more
 //! often than the product and sum it replaces). On the `bench plan` workload a group visits a
 //! tenth of the nodes per point that single queries visit, with about 20 % more expansions and
