@@ -1,8 +1,9 @@
 //! Threat field (Eq. 1): build and batch evaluation, against direct summation.
 //!
-//! Run with `cargo bench --bench field`. Threats uniform in a 100 km square, ~5 query points per
-//! threat. Also prints the average traversal statistics once per size; with `FIELD_STATS_ONLY=1`
-//! it prints only those and exits.
+//! Run with `cargo bench --bench field` (`FIELD_PLAN_ONLY=1`: only the `bench plan` workload,
+//! with the per-point counts of grouped batches and the CPU time of one batch). Threats uniform
+//! in a 100 km square, ~5 query points per threat. Also prints the average traversal statistics
+//! once per size; with `FIELD_STATS_ONLY=1` it prints only those and exits.
 
 use divan::Bencher;
 use rand::{Rng, SeedableRng};
