@@ -1,5 +1,9 @@
-//! Direct sums of Eq. 1 over threats in structure-of-arrays form: a portable kernel and an
-//! AVX2 + FMA kernel chosen at run time.
+//! Direct sums of Eq. 1 over threats in structure-of-arrays form, and multipole expansions at
+//! many points: a portable kernel and an AVX2 + FMA kernel chosen at run time.
+//!
+//! [`Kernel::direct`] sums at one point; [`Kernel::direct_many`] and [`Kernel::expand_many`]
+//! serve a group of up to [`MANY`] points (the grouped traversal of [`super::tree::Tree`]), with
+//! the points in the lanes. In every case a lane's arithmetic is that of its own point.
 //!
 //! Both kernels have the same shape: blocks of 8 threats are summed as 4 lanes of pairs with one
 //! division per pair, `a / x + b / y = (a y + b x) / (x y)` (the division is the bottleneck),
