@@ -1,8 +1,9 @@
 //! Threat field (Eq. 1): build and batch evaluation, against direct summation.
 //!
-//! Run with `cargo bench --bench field`. Threats uniform in a 100 km square, ~5 query points per
-//! threat. Also prints the average traversal statistics once per size; with `FIELD_STATS_ONLY=1`
-//! it prints only those and exits.
+//! Run with `cargo bench --bench field` (`FIELD_PLAN_ONLY=1`: only the `bench plan` workload,
+//! with the per-point counts of grouped batches and the CPU time of one batch). Threats uniform
+//! in a 100 km square, ~5 query points per threat. Also prints the average traversal statistics
+//! once per size; with `FIELD_STATS_ONLY=1` it prints only those and exits.
 
 use divan::Bencher;
 use rand::{Rng, SeedableRng};
@@ -185,14 +186,30 @@ fn plan_workload() {
             dir as f64 / k
         )
     };
+    // CPU time (all threads of the process) of one more midpoint batch: robust to a loaded
+    // machine, unlike the wall time above.
+    let c0 = process_cpu_seconds();
+    f.costs(&mids, &mut vals);
+    let cpu = process_cpu_seconds() - c0;
+    let bs = f.costs_stats(&mids, &mut vals);
+    let k = bs.points as f64;
     let no_fly = dec.iter().filter(|d| d.exceeds).count();
     println!("plan workload, {n} threats: build {:.1} ms", build.as_secs_f64() * 1e3);
     println!(
-        "  {} midpoints, costs: {:.1} ms on {} threads; {}",
+        "  {} midpoints, costs: {:.1} ms on {} threads ({:.0} ms CPU); {}",
         mids.len(),
         best.0 * 1e3,
         rayon::current_num_threads(),
+        cpu * 1e3,
         stats(&mut |p| f.cost_stats(p).1, &mids)
+    );
+    println!(
+        "  batch (groups of nearby points): per point {:.2} nodes visited, {:.1} expansions, {:.1} direct terms; {} of {} points alone",
+        bs.nodes_visited as f64 / k,
+        bs.expansions as f64 / k,
+        bs.direct_terms as f64 / k,
+        bs.fallbacks,
+        bs.points
     );
     println!(
         "  {} centroids ({no_fly} no-fly), exceedance: {:.1} ms; {}",
@@ -200,4 +217,15 @@ fn plan_workload() {
         best.1 * 1e3,
         stats(&mut |p| f.exceedance_stats(p, threshold).1, &cents)
     );
+}
+
+/// User + system CPU time of this process, all threads (s), from `/proc/self/stat` (10 ms ticks
+/// on Linux; NaN elsewhere).
+fn process_cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else { return f64::NAN };
+    let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else { return f64::NAN };
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    // After the command name: state is field 3, utime 14, stime 15 (1-based in proc(5)).
+    let ticks = |i: usize| fields.get(i - 3).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    (ticks(14) + ticks(15)) / 100.0
 }

@@ -140,9 +140,73 @@ fn batch_is_deterministic_across_thread_counts() {
         out
     };
     let (one, two) = (run(1), run(2));
+    assert!(pts.len() >= BATCH_SORT_MIN, "exercise the grouped path");
+    let mut stats_out = vec![0.0; pts.len()];
+    let stats = f.costs_stats(&pts, &mut stats_out);
+    assert_eq!(stats.points, pts.len());
+    assert!(stats.nodes_visited > 0 && stats.direct_terms > 0, "{stats:?}");
     for (i, p) in pts.iter().enumerate() {
         assert_eq!(one[i].to_bits(), two[i].to_bits());
-        assert_eq!(one[i].to_bits(), f.cost(*p).to_bits());
+        assert_eq!(one[i].to_bits(), stats_out[i].to_bits());
+        assert_close(one[i], threat_cost_direct(&t, *p), FIELD_REL_TOL, "grouped batch");
+    }
+}
+
+/// Groups of nearby points (a random cluster of `GROUP` or fewer at a random scale) meet the
+/// bound with the shared traversal, whichever kernel, and each value is that of a group.
+fn check_groups(t: &[Threat], f: &ThreatField, rng: &mut ChaCha8Rng, side: f64) {
+    for _ in 0..4 {
+        let c = if rng.random_bool(0.5) {
+            t[rng.random_range(0..t.len())].position
+        } else {
+            Vec2::new(rng.random_range(0.0..side), rng.random_range(0.0..side))
+        };
+        let w = side * 10f64.powf(rng.random_range(-6.0..0.0));
+        let g = rng.random_range(1..=GROUP);
+        let mut ps: Vec<Vec2> = (0..g).map(|_| c + Vec2::new(rng.random_range(-w..w), rng.random_range(-w..w))).collect();
+        if rng.random_bool(0.2) {
+            ps[0] = t[rng.random_range(0..t.len())].position;
+        }
+        for k in kernels() {
+            let f = with_kernel(f, k);
+            let mut out = vec![0.0; g];
+            f.cost_group::<false>(&ps, &mut out);
+            let mut again = vec![0.0; g];
+            let st = f.cost_group::<true>(&ps, &mut again);
+            assert_eq!(st.points, g);
+            for (i, p) in ps.iter().enumerate() {
+                assert_close(out[i], threat_cost_direct(t, *p), FIELD_REL_TOL, "group");
+                assert_eq!(out[i].to_bits(), again[i].to_bits());
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(Config {
+        cases: 64,
+        rng_seed: RngSeed::Fixed(0x9a0),
+        failure_persistence: None,
+        .. Config::default()
+    })]
+
+    #[test]
+    fn groups_equal_direct(seed in any::<u64>(), kind in 0u8..4, n in 64usize..1500, extra in 0usize..100) {
+        let (t, q) = scenario(seed, kind, n + extra);
+        let mut f = ThreatField::new(&t[..n]);
+        for x in &t[n..] {
+            f.insert(*x);
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+        let side = q.iter().chain(t.iter().map(|t| &t.position)).fold(1.0f64, |m, p| m.max(p.x.abs()).max(p.y.abs()));
+        check_groups(&t, &f, &mut rng, side);
+        // The scenario's scattered points as one (wide) group.
+        let g = q.len().min(GROUP);
+        let mut out = vec![0.0; g];
+        f.cost_group::<false>(&q[..g], &mut out);
+        for (i, p) in q[..g].iter().enumerate() {
+            assert_close(out[i], threat_cost_direct(&t, *p), FIELD_REL_TOL, "wide group");
+        }
     }
 }
 
@@ -410,7 +474,97 @@ fn paired_direct_sums_survive_extreme_distances() {
         (t.iter().map(|t| t.position.x).collect(), t.iter().map(|t| t.position.y).collect(), t.iter().map(|t| t.strength).collect());
     for p in [Vec2::new(3.0 + 1e-80, 4.0), Vec2::new(3.0, 4.0), Vec2::new(1e80, 0.0), Vec2::new(1e70, 1e70), Vec2::new(4.5, 4.5)] {
         let exact = threat_cost_direct(&t, p);
-        assert_close(tree::direct(&xs, &ys, &ss, p), exact, 1e-13, "paired direct");
+        for k in kernels() {
+            for n in [100, 99, 13, 12, 8, 7, 4, 3, 1, 0] {
+                let part = threat_cost_direct(&t[..n], p);
+                assert_close(k.direct(&xs[..n], &ys[..n], &ss[..n], p), part, 1e-13, "paired direct");
+            }
+        }
         assert_close(f.cost(p), exact, FIELD_REL_TOL, "extreme");
+    }
+}
+
+/// Every direct-sum kernel this CPU can run.
+fn kernels() -> Vec<Kernel> {
+    let mut v = vec![Kernel::Portable];
+    v.extend(Kernel::avx2());
+    v
+}
+
+/// `f` with every tree and side-list sum done by kernel `k`.
+fn with_kernel(f: &ThreatField, k: Kernel) -> ThreatField {
+    let mut g = f.clone();
+    g.kernel = k;
+    if let Some(tree) = &mut g.tree {
+        tree.kernel = k;
+    }
+    g
+}
+
+#[test]
+fn kernels_handle_special_values() {
+    // A threat on the query point in every lane position and block kind, a NaN product
+    // (`0 * inf`: one threat on the point, one absurdly far), and a NaN point.
+    for k in kernels() {
+        for n in [1usize, 3, 4, 5, 8, 9, 12, 13, 16, 17] {
+            for on in 0..n {
+                let xs: Vec<f64> = (0..n).map(|i| if i == on { 1.0 } else { 10.0 + i as f64 }).collect();
+                let ys = vec![2.0; n];
+                let ss = vec![1.5; n];
+                assert_eq!(k.direct(&xs, &ys, &ss, Vec2::new(1.0, 2.0)), f64::INFINITY, "{k:?} n {n} on {on}");
+                let mut far = xs.clone();
+                far[(on + 4) % n] = 1e100;
+                if (on + 4) % n != on {
+                    assert_eq!(k.direct(&far, &ys, &ss, Vec2::new(1.0, 2.0)), f64::INFINITY, "{k:?} n {n} far");
+                }
+                assert!(k.direct(&xs, &ys, &ss, Vec2::new(f64::NAN, 2.0)).is_nan());
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(Config {
+        cases: 48,
+        rng_seed: RngSeed::Fixed(0x51d),
+        failure_persistence: None,
+        .. Config::default()
+    })]
+
+    /// Both kernels meet the bound on whole fields, and each is deterministic.
+    #[test]
+    fn every_kernel_equals_direct(seed in any::<u64>(), kind in 0u8..4, n in 64usize..1500) {
+        let (t, q) = scenario(seed, kind, n);
+        let base = ThreatField::new(&t);
+        for k in kernels() {
+            let f = with_kernel(&base, k);
+            let mut batch = vec![0.0; q.len()];
+            f.costs(&q, &mut batch);
+            for (i, p) in q.iter().enumerate() {
+                let exact = threat_cost_direct(&t, *p);
+                assert_close(batch[i], exact, FIELD_REL_TOL, "kernel vs direct");
+                prop_assert_eq!(batch[i].to_bits(), f.cost(*p).to_bits());
+                let d = if exact.is_finite() && exact > 0.0 { exact } else { 1.0 };
+                for th in [d, d * (1.0 + 1e-9), d * (1.0 - 1e-9)] {
+                    assert_exceedance(&f, *p, th);
+                }
+            }
+        }
+    }
+
+    /// Kernels agree with the term-by-term sum on raw slices of any length to rounding.
+    #[test]
+    fn kernels_equal_plain_sum(seed in any::<u64>(), n in 0usize..40) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let t: Vec<Threat> = (0..n).map(|_| th(rng.random_range(-50.0..50.0), rng.random_range(-50.0..50.0), rng.random_range(1e-3..10.0))).collect();
+        let (xs, ys, ss): (Vec<f64>, Vec<f64>, Vec<f64>) =
+            (t.iter().map(|t| t.position.x).collect(), t.iter().map(|t| t.position.y).collect(), t.iter().map(|t| t.strength).collect());
+        let p = Vec2::new(rng.random_range(-60.0..60.0), rng.random_range(-60.0..60.0));
+        let exact = threat_cost_direct(&t, p);
+        for k in kernels() {
+            let v = k.direct(&xs, &ys, &ss, p);
+            assert_close(v, exact, 64.0 * f64::EPSILON, "kernel");
+            prop_assert_eq!(v.to_bits(), k.direct(&xs, &ys, &ss, p).to_bits());
+        }
     }
 }

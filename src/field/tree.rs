@@ -3,6 +3,7 @@
 //! See the module docs of [`crate::field`] for the method and the error proof; this file holds the
 //! data layout and the arithmetic.
 
+use super::kernel::Kernel;
 use crate::geom::Vec2;
 use crate::scenario::Threat;
 use rayon::prelude::*;
@@ -12,13 +13,21 @@ pub(crate) const ORDER: usize = 10;
 /// Number of stored moments `M_nm`, `0 <= m <= n <= ORDER`.
 const NCOEF: usize = (ORDER + 1) * (ORDER + 2) / 2;
 /// Most threats in a leaf.
-const LEAF_SIZE: usize = 16;
+const LEAF_SIZE: usize = 32;
 /// Largest `tau = R / |p - c|` at which a node may be expanded; nearer nodes are opened.
 const TAU_MAX: f64 = 0.75;
 /// Relative inflation of each node radius, so that `|delta_k| <= R` survives rounding.
 const RADIUS_INFLATION: f64 = 1.0 + 1e-12;
-/// Cost of one multipole coefficient in units of one direct term (measured, approximate).
-const COEF_COST: usize = 4;
+/// Cost of one multipole coefficient in units of one direct term (measured on the `bench plan`
+/// workload with the AVX2 kernels, approximate; only speed depends on it).
+const COEF_COST: usize = 2;
+/// Most points in a group of [`Tree::eval_group`].
+pub(crate) const GROUP: usize = super::kernel::MANY;
+/// Inflation of a group's radius and deflation of a centre distance, so that the computed
+/// `d_min = |b - c| - rho` stays below every `|p - c|` despite rounding (a few `u` each).
+const GROUP_INFLATION: f64 = 1.0 + 1e-12;
+/// See [`GROUP_INFLATION`].
+const GROUP_DEFLATION: f64 = 1.0 - 1e-12;
 /// Deepest possible tree: median splits halve the count, so depth <= log2(n) + 1 < 64.
 const STACK: usize = 64;
 
@@ -79,6 +88,7 @@ pub(crate) enum Budget {
 const KAPPA: f64 = 0.15;
 
 /// Result of one traversal: estimate, certified error bound, certified lower bound.
+#[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Outcome {
     pub est: f64,
     pub err: f64,
@@ -97,6 +107,8 @@ pub(crate) struct Tree {
     xs: Vec<f64>,
     ys: Vec<f64>,
     ss: Vec<f64>,
+    /// Direct-sum kernel.
+    pub(crate) kernel: Kernel,
 }
 
 impl Tree {
@@ -112,11 +124,12 @@ impl Tree {
         let ys: Vec<f64> = pts.iter().map(|t| t.position.y).collect();
         let ss: Vec<f64> = pts.iter().map(|t| t.strength).collect();
         nodes.par_iter_mut().for_each(|node| node_weights(node, &xs, &ys, &ss));
+        let kernel = Kernel::detect();
         let mut moments = vec![0.0; nodes.len() * 2 * NCOEF];
         moments.par_chunks_mut(2 * NCOEF).zip(nodes.par_iter()).for_each(|(block, node)| {
-            node_moments(node, &xs, &ys, &ss, block);
+            node_moments(node, &xs, &ys, &ss, block, kernel);
         });
-        Some(Tree { nodes, moments, xs, ys, ss })
+        Some(Tree { nodes, moments, xs, ys, ss, kernel })
     }
 
     /// Checks the invariants the error proof relies on: children partition their parent's threat
@@ -174,7 +187,7 @@ impl Tree {
 
     /// Eq. 1 by direct summation over all threats of the tree.
     pub(crate) fn direct_all(&self, p: Vec2) -> f64 {
-        direct(&self.xs, &self.ys, &self.ss, p)
+        self.kernel.direct(&self.xs, &self.ys, &self.ss, p)
     }
 
     /// One certified traversal. `low0` is a certified lower bound of the part of `J(p)` not in
@@ -242,7 +255,7 @@ impl Tree {
             }
             if node.right == 0 || cheap_direct {
                 let (a, b) = (node.start as usize, node.end as usize);
-                let v = direct(&self.xs[a..b], &self.ys[a..b], &self.ss[a..b], p);
+                let v = self.kernel.direct(&self.xs[a..b], &self.ys[a..b], &self.ss[a..b], p);
                 est += v;
                 low += v;
                 unvisited -= node.strength;
@@ -264,6 +277,101 @@ impl Tree {
             sp += 2;
         }
         Outcome { est, err, low, complete }
+    }
+
+    /// One fast-budget traversal shared by a group of nearby points `ps` (at most [`GROUP`]):
+    /// every node is decided once for the whole group, with bounds valid at each of its points
+    /// (module docs of [`crate::field`], "Groups of queries"). `acc[j]` enters holding the side
+    /// list's part of point `j` (est = low = that part, err = 0) and leaves with the point's
+    /// estimate, error bound and lower bound; certification (`err <= eps low`) is the caller's.
+    pub(crate) fn eval_group(&self, ps: &[Vec2], eps: f64, acc: &mut [Outcome], stats: &mut QueryStats) {
+        let g = ps.len().min(acc.len()).min(GROUP);
+        let (ps, acc) = (&ps[..g], &mut acc[..g]);
+        if g == 0 {
+            return;
+        }
+        // Bounding-box centre b and a radius rho >= |p - b| for every point.
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for p in ps {
+            x0 = x0.min(p.x);
+            x1 = x1.max(p.x);
+            y0 = y0.min(p.y);
+            y1 = y1.max(p.y);
+        }
+        let b = Vec2::new(0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        let rho = ps.iter().map(|p| p.dist2(b)).fold(0.0, f64::max).sqrt() * GROUP_INFLATION;
+        let mut stack = [0u32; STACK];
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            let i = stack[sp] as usize;
+            let node = &self.nodes[i];
+            stats.nodes_visited += 1;
+            let count = (node.end - node.start) as usize;
+            let rr = node.radius;
+            // d_min <= |p - c| for every point of the group.
+            let d_min = dist2(node, b).sqrt() * GROUP_DEFLATION - rho;
+            let mut cheap_direct = false;
+            if d_min > 0.0 && rr < TAU_MAX * d_min {
+                let tau = rr / d_min;
+                let d2 = d_min * d_min;
+                let inv_r4 = 1.0 / (d2 * d2);
+                let low = acc.iter().map(|o| o.low).fold(f64::INFINITY, f64::min);
+                let budget = eps * low * KAPPA * tau * tau;
+                if let Some((q, e)) = choose_order(tau, &node.weight, inv_r4, budget) {
+                    let ncoef = (q + 1) * (q + 2) / 2;
+                    cheap_direct = count <= COEF_COST * ncoef;
+                    if !cheap_direct {
+                        let mom = &self.moments[i * 2 * NCOEF..(i + 1) * 2 * NCOEF];
+                        let mut vals = [0.0f64; GROUP];
+                        let mut ux = [0.0f64; GROUP];
+                        let mut uy = [0.0f64; GROUP];
+                        for l in 0..GROUP {
+                            // Lanes past the group repeat its last point (results unused).
+                            let p = ps[l.min(g - 1)];
+                            ux[l] = p.x - node.cx;
+                            uy[l] = p.y - node.cy;
+                        }
+                        if !self.kernel.expand_many(mom, node.scale, &ux, &uy, g, q, &mut vals) {
+                            for (p, v) in ps.iter().zip(vals.iter_mut()) {
+                                let (ux, uy) = (p.x - node.cx, p.y - node.cy);
+                                let r2 = ux * ux + uy * uy;
+                                *v = self.expand(i, ux, uy, 1.0 / (r2 * r2), q);
+                            }
+                        }
+                        // |p - c| + R <= d_max + R at every point: one interval bound for all.
+                        let d_max = (dist2(node, b).sqrt() + rho) * GROUP_INFLATION + rr;
+                        let lower_interval = node.strength / (d_max * d_max).powi(2) * GROUP_DEFLATION;
+                        for (o, &v) in acc.iter_mut().zip(&vals[..g]) {
+                            o.est += v;
+                            o.err += e;
+                            o.low += lower_interval.max(v - e);
+                        }
+                        stats.expansions += g;
+                        continue;
+                    }
+                }
+            }
+            if node.right == 0 || cheap_direct {
+                let (a, z) = (node.start as usize, node.end as usize);
+                let mut vals = [0.0f64; GROUP];
+                self.kernel.direct_many(&self.xs[a..z], &self.ys[a..z], &self.ss[a..z], ps, &mut vals);
+                for (o, &v) in acc.iter_mut().zip(&vals[..g]) {
+                    o.est += v;
+                    o.low += v;
+                }
+                stats.direct_terms += g * count;
+                continue;
+            }
+            let left = i + 1;
+            let right = node.right as usize;
+            let dl = dist2(&self.nodes[left], b);
+            let dr = dist2(&self.nodes[right], b);
+            let (near, far) = if dl <= dr { (left, right) } else { (right, left) };
+            stack[sp] = far as u32;
+            stack[sp + 1] = near as u32;
+            sp += 2;
+        }
     }
 
     /// The order-`q` expansion of node `i` at `u = p - c`: `|u|^-4 sum_{n,m<=q} a_n conj(a_m) M~_nm`
@@ -334,75 +442,6 @@ fn choose_order(tau: f64, weight: &[f64; ORDER + 1], inv_r4: f64, budget: f64) -
         tp *= tau;
     }
     None
-}
-
-/// Eq. 1 over a slice of threats in structure-of-arrays form. A threat exactly at `p` gives `+inf`.
-///
-/// Terms are added in pairs with one division, `a / x + b / y = (a y + b x) / (x y)` (the
-/// division is the bottleneck): five roundings per pair of non-negative terms, well inside the
-/// per-threat rounding allowance of the module docs. When a product `x y` is not a normal number
-/// (a threat at or extremely near `p`, or absurdly far), the slice is summed plainly instead.
-#[inline]
-pub(crate) fn direct(xs: &[f64], ys: &[f64], ss: &[f64], p: Vec2) -> f64 {
-    let n = xs.len().min(ys.len()).min(ss.len());
-    let (xs, ys, ss) = (&xs[..n], &ys[..n], &ss[..n]);
-    let d4 = |k: usize| {
-        let dx = p.x - xs[k];
-        let dy = p.y - ys[k];
-        let d2 = dx * dx + dy * dy;
-        d2 * d2
-    };
-    let mut acc = [0.0f64; 4];
-    let mut lo = f64::INFINITY;
-    let mut hi = 0.0f64;
-    let chunks = n / 8;
-    for c in 0..chunks {
-        for l in 0..4 {
-            let (i, j) = (8 * c + l, 8 * c + 4 + l);
-            let (x, y) = (d4(i), d4(j));
-            let xy = x * y;
-            lo = lo.min(xy);
-            hi = hi.max(xy);
-            acc[l] += (ss[i] * y + ss[j] * x) / xy;
-        }
-    }
-    if !(lo >= PAIR_MIN && hi <= PAIR_MAX) && chunks > 0 {
-        return direct_plain(xs, ys, ss, p);
-    }
-    let mut tail = 0.0;
-    for k in 8 * chunks..n {
-        tail += ss[k] / d4(k);
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
-/// Products of two `d^4` outside `[PAIR_MIN, PAIR_MAX]` make [`direct`] sum term by term.
-const PAIR_MIN: f64 = 1e-290;
-/// See [`PAIR_MIN`].
-const PAIR_MAX: f64 = 1e290;
-
-/// [`direct`] one division per term (for extreme distances).
-fn direct_plain(xs: &[f64], ys: &[f64], ss: &[f64], p: Vec2) -> f64 {
-    let mut acc = [0.0f64; 4];
-    let n = xs.len().min(ys.len()).min(ss.len());
-    let chunks = n / 4;
-    for c in 0..chunks {
-        for l in 0..4 {
-            let k = 4 * c + l;
-            let dx = p.x - xs[k];
-            let dy = p.y - ys[k];
-            let d2 = dx * dx + dy * dy;
-            acc[l] += ss[k] / (d2 * d2);
-        }
-    }
-    let mut tail = 0.0;
-    for k in 4 * chunks..n {
-        let dx = p.x - xs[k];
-        let dy = p.y - ys[k];
-        let d2 = dx * dx + dy * dy;
-        tail += ss[k] / (d2 * d2);
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// Recursive median split on the longer side of the bounding box; pushes nodes in preorder.
@@ -479,31 +518,78 @@ fn node_weights(node: &mut Node, xs: &[f64], ys: &[f64], ss: &[f64]) {
     node.weight = w;
 }
 
-/// Scaled moments of one node, summed directly over its threats.
-fn node_moments(node: &Node, xs: &[f64], ys: &[f64], ss: &[f64], block: &mut [f64]) {
+/// Scaled moments of one node, summed directly over its threats (4 threats at a time in lanes,
+/// the lanes added at the end in a fixed order: still a sum of the same products, so the rounding
+/// bound of the module docs holds). Compiled twice, with AVX2 + FMA when the CPU has them.
+fn node_moments(node: &Node, xs: &[f64], ys: &[f64], ss: &[f64], block: &mut [f64], kernel: Kernel) {
+    match kernel {
+        Kernel::Portable => node_moments_body(node, xs, ys, ss, block),
+        // SAFETY: `Avx2Fma` exists only once `avx2` and `fma` were detected on this CPU.
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2Fma => unsafe { node_moments_avx2(node, xs, ys, ss, block) },
+    }
+}
+
+/// [`node_moments_body`] compiled for AVX2 + FMA.
+///
+/// # Safety
+/// The CPU must support `avx2` and `fma`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn node_moments_avx2(node: &Node, xs: &[f64], ys: &[f64], ss: &[f64], block: &mut [f64]) {
+    node_moments_body(node, xs, ys, ss, block);
+}
+
+#[inline(always)]
+fn node_moments_body(node: &Node, xs: &[f64], ys: &[f64], ss: &[f64], block: &mut [f64]) {
+    const L: usize = 4;
     let inv = 1.0 / node.scale;
-    let mut pr = [0.0f64; ORDER + 1];
-    let mut pi = [0.0f64; ORDER + 1];
-    for k in node.start as usize..node.end as usize {
-        let tr = (xs[k] - node.cx) * inv;
-        let ti = (ys[k] - node.cy) * inv;
-        let s = ss[k];
-        let (mut a, mut b) = (1.0, 0.0);
+    let mut acc = [[0.0f64; L]; 2 * NCOEF];
+    let (start, end) = (node.start as usize, node.end as usize);
+    let mut k = start;
+    while k < end {
+        let mut tr = [0.0f64; L];
+        let mut ti = [0.0f64; L];
+        let mut s = [0.0f64; L];
+        for l in 0..L.min(end - k) {
+            tr[l] = (xs[k + l] - node.cx) * inv;
+            ti[l] = (ys[k + l] - node.cy) * inv;
+            s[l] = ss[k + l];
+        }
+        // Lanes past the end have s = 0 and t = 0: they add exact zeros.
+        let mut pr = [[0.0f64; L]; ORDER + 1];
+        let mut pi = [[0.0f64; L]; ORDER + 1];
+        let (mut a, mut b) = ([1.0f64; L], [0.0f64; L]);
         for n in 0..=ORDER {
             pr[n] = a;
             pi[n] = b;
-            let t = a * tr - b * ti;
-            b = a * ti + b * tr;
-            a = t;
+            for l in 0..L {
+                let t = a[l] * tr[l] - b[l] * ti[l];
+                b[l] = a[l] * ti[l] + b[l] * tr[l];
+                a[l] = t;
+            }
         }
         for n in 0..=ORDER {
             let base = 2 * idx(n, 0);
-            let (snr, sni) = (s * pr[n], s * pi[n]);
+            let mut snr = [0.0f64; L];
+            let mut sni = [0.0f64; L];
+            for l in 0..L {
+                snr[l] = s[l] * pr[n][l];
+                sni[l] = s[l] * pi[n][l];
+            }
             for m in 0..=n {
                 // s t^n conj(t^m)
-                block[base + 2 * m] += snr * pr[m] + sni * pi[m];
-                block[base + 2 * m + 1] += sni * pr[m] - snr * pi[m];
+                let (re, im) = acc.split_at_mut(base + 2 * m + 1);
+                let (re, im) = (&mut re[base + 2 * m], &mut im[0]);
+                for l in 0..L {
+                    re[l] += snr[l] * pr[m][l] + sni[l] * pi[m][l];
+                    im[l] += sni[l] * pr[m][l] - snr[l] * pi[m][l];
+                }
             }
         }
+        k += L;
+    }
+    for (b, a) in block.iter_mut().zip(&acc) {
+        *b = (a[0] + a[1]) + (a[2] + a[3]);
     }
 }
