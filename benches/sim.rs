@@ -10,13 +10,15 @@ use uavcoop::sim::bench::{EventBenchReport, event_bench};
 
 fn row(r: &EventBenchReport) {
     println!(
-        "{:>8} {:>5} | {:>8.2} {:>8.2} {:>8.2} {:>8.2} {:>9.2} | {:>9.1} {:>7.1}x | {:>3} ({})",
+        "{:>8} {:>5} | {:>8.2} {:>8.2} {:>8.2} {:>8.2} {:>9.2} {:>8.2} {:>9.2} | {:>9.1} {:>7.1}x | {:>3} ({})",
         r.threats,
         r.uavs,
         1e3 * r.event.insert,
         1e3 * r.event.update,
         1e3 * r.event.searches,
-        1e3 * r.event.routes,
+        1e3 * r.event.trajectories,
+        1e3 * r.event.decided,
+        1e3 * r.event.figures,
         1e3 * r.event.total,
         1e3 * r.scratch.total,
         r.speedup(),
@@ -31,7 +33,7 @@ fn main() {
     let run = |t, u| event_bench(t, u, 3).expect("benchmark scenario");
     let main_case = run(big, 100);
     println!("{main_case}\n");
-    println!(" threats  UAVs |   insert   update searches   routes     event | scratch   speedup | differ (ties)  [ms]");
+    println!(" threats  UAVs |   insert   update searches    traj.   decided  figures     event | scratch   speedup | differ (ties)  [ms]");
     let threats: &[usize] = if quick { &[10_000] } else { &[10_000, 30_000, 100_000] };
     for &t in threats {
         if t == big {
