@@ -250,6 +250,8 @@ pub struct MissionPlan {
     pub decision: Decision,
     /// The per-pattern table, or why it was not computed (too many patterns).
     pub patterns: Result<Vec<PatternBest>, String>,
+    /// The assignment solver used.
+    pub solver: Solver,
     /// Stage times (s).
     pub timings: Timings,
 }
@@ -269,7 +271,7 @@ pub fn plan_mission(s: &Scenario, solver: Solver) -> Result<MissionPlan, DecideE
     let mut timings = decision.timings;
     timings.assignment += t_patterns.elapsed().as_secs_f64();
     timings.total = clock.elapsed().as_secs_f64();
-    Ok(MissionPlan { scenario: s.clone(), planner, decision, patterns, timings })
+    Ok(MissionPlan { scenario: s.clone(), planner, decision, patterns, solver, timings })
 }
 
 /// Build one UAV's route along a path given as the triangulation edges of its waypoints (SPEC §5):

@@ -209,7 +209,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             progress.stage("simulating");
             let sim = simulate(&s, &SimOptions { solver, ..SimOptions::default() }).map_err(|e| Failure::Input(e.into()))?;
             progress.stage("rendering");
-            let mut files = plan_files(&plan, solver, &figures);
+            let mut files = plan_files(&plan, &figures);
             files.extend(sim_files(&sim, &figures));
             progress.stage("writing");
             write(out, &files)?;
@@ -227,7 +227,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             progress.stage("planning");
             let plan = plan_mission(&s, solver).map_err(|e| Failure::Input(e.into()))?;
             progress.stage("rendering");
-            let files = plan_files(&plan, solver, &figures);
+            let files = plan_files(&plan, &figures);
             progress.stage("writing");
             write(out, &files)?;
             progress.finish();
@@ -325,10 +325,10 @@ fn run(cli: &Cli) -> Result<(), Failure> {
 }
 
 /// The files of a plan: plan.json and the plan's figures (paper Figs. 2, 3, 8, 9, 10).
-fn plan_files(plan: &MissionPlan, solver: Solver, o: &FigureOptions) -> Vec<(String, Vec<u8>)> {
+fn plan_files(plan: &MissionPlan, o: &FigureOptions) -> Vec<(String, Vec<u8>)> {
     let fig = |name: &str, svg: String| (name.to_string(), svg.into_bytes());
     vec![
-        ("plan.json".to_string(), json::to_bytes(&json::PlanDoc::new(plan, solver))),
+        ("plan.json".to_string(), json::to_bytes(&json::PlanDoc::new(plan))),
         fig("fig2-triangulation.svg", svg::fig2_triangulation(plan, o)),
         fig("fig3-graph.svg", svg::fig3_graph(plan, o)),
         fig("fig8-scenario.svg", svg::fig8_scenario(plan, o)),

@@ -268,8 +268,8 @@ pub struct PlanDoc<'a> {
 }
 
 impl<'a> PlanDoc<'a> {
-    /// The document of a t = 0 plan made with `solver`.
-    pub fn new(p: &'a crate::decide::MissionPlan, solver: crate::assignment::Solver) -> Self {
+    /// The document of a t = 0 plan.
+    pub fn new(p: &'a crate::decide::MissionPlan) -> Self {
         let tri = &p.planner.triangulation;
         let d = &p.decision;
         let g = &d.paths.graph;
@@ -279,7 +279,7 @@ impl<'a> PlanDoc<'a> {
             triangulation: TriangulationDoc::new(tri, g),
             graph: GraphDoc::new(tri, g),
             costs: CostsDoc::new(&d.paths.costs),
-            assignment: AssignmentDoc::new(&p.scenario, d, &p.patterns, solver),
+            assignment: AssignmentDoc::new(&p.scenario, d, &p.patterns, p.solver),
             timings: p.timings,
             routes: d.routes.iter().map(|r| RouteDoc::new(&p.scenario, r)).collect(),
         }

@@ -4,13 +4,10 @@
 //! Maps keyed by UAV or target id (`tracks`, `summary.*`, a reassignment's `assignment`) keep
 //! scenario order. Apart from `timings` and `compute_s`, the same result gives the same bytes.
 
-use super::json::{CostsDoc, GraphDoc, TriangulationDoc, scenario_notes, to_bytes};
-use crate::decide::Route;
+use super::json::{PlanDoc, RouteDoc, scenario_notes, to_bytes};
 use crate::geom::Vec2;
-use crate::plan::Timings;
 use crate::scenario::{Scenario, Threat};
 use crate::sim::{DecisionRecord, EndStatus, EventKind, SimResult, UavFate};
-use crate::trajectory::{Trajectory, Waypoint};
 use serde::ser::{SerializeMap, Serializer};
 use serde::Serialize;
 
@@ -25,47 +22,6 @@ impl<V: Serialize> Serialize for Ordered<V> {
         }
         m.end()
     }
-}
-
-/// One route as in `plan.json`.
-#[derive(Serialize)]
-struct RouteDoc<'a> {
-    uav: &'a str,
-    target: &'a str,
-    waypoints: &'a [Waypoint],
-    trajectory: &'a Trajectory,
-}
-
-fn route_doc<'a>(s: &'a Scenario, r: &'a Route) -> RouteDoc<'a> {
-    RouteDoc { uav: &s.uavs[r.uav].id, target: &s.targets[r.target].id, waypoints: &r.waypoints, trajectory: &r.trajectory }
-}
-
-#[derive(Serialize)]
-struct PatternDoc<'a> {
-    pattern: Vec<usize>,
-    targets: Vec<Option<&'a str>>,
-    objective: f64,
-}
-
-#[derive(Serialize)]
-struct AssignmentDoc<'a> {
-    targets: Vec<Option<&'a str>>,
-    objective: f64,
-    unassigned: Vec<&'a str>,
-    patterns: Vec<PatternDoc<'a>>,
-}
-
-#[derive(Serialize)]
-struct PlanDoc<'a> {
-    scenario: &'a Scenario,
-    notes: Vec<String>,
-    triangulation: TriangulationDoc,
-    graph: GraphDoc,
-    costs: CostsDoc,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    assignment: Option<AssignmentDoc<'a>>,
-    timings: Timings,
-    routes: Vec<RouteDoc<'a>>,
 }
 
 #[derive(Serialize)]
@@ -88,12 +44,8 @@ enum EventDoc<'a> {
     },
     Replan {
         t: f64,
-        threats: &'a [Threat],
-        targets: Vec<&'a str>,
-        uavs: Vec<UavStateDoc<'a>>,
-        routes: Vec<RouteDoc<'a>>,
-        unrouted: Vec<&'a str>,
-        compute_s: f64,
+        #[serde(flatten)]
+        decision: DecisionDoc<'a>,
     },
     Strike {
         t: f64,
@@ -109,12 +61,8 @@ enum EventDoc<'a> {
         t: f64,
         assignment: Ordered<&'a str>,
         objective: Option<f64>,
-        threats: &'a [Threat],
-        targets: Vec<&'a str>,
-        uavs: Vec<UavStateDoc<'a>>,
-        routes: Vec<RouteDoc<'a>>,
-        unrouted: Vec<&'a str>,
-        compute_s: f64,
+        #[serde(flatten)]
+        decision: DecisionDoc<'a>,
     },
     Hold {
         t: f64,
@@ -159,49 +107,49 @@ pub const SIM_NOTES: [&str; 3] = [
     "reassign = none: a UAV whose target is destroyed holds (leaves the mission); a strike on a destroyed target has effective = false",
 ];
 
-fn decision_parts<'a>(s: &'a Scenario, r: &'a DecisionRecord) -> (Vec<&'a str>, Vec<UavStateDoc<'a>>, Vec<RouteDoc<'a>>, Vec<&'a str>) {
-    let targets = r.targets.iter().map(|&j| s.targets[j].id.as_str()).collect();
-    let uavs = r
-        .uavs
-        .iter()
-        .map(|a| UavStateDoc {
-            id: &s.uavs[a.uav].id,
-            position: a.pose.position,
-            heading: a.pose.heading,
-            target: &s.targets[a.target].id,
-        })
-        .collect();
-    let routes = r.routes.iter().map(|x| route_doc(s, x)).collect();
-    let unrouted = r.unrouted.iter().map(|&i| s.uavs[i].id.as_str()).collect();
-    (targets, uavs, routes, unrouted)
+/// The state and outcome of one replan or reassignment: enough to recompute it from scratch.
+#[derive(Serialize)]
+struct DecisionDoc<'a> {
+    /// Every threat known at that moment.
+    threats: &'a [Threat],
+    /// The targets still alive.
+    targets: Vec<&'a str>,
+    /// The flying UAVs' poses and targets.
+    uavs: Vec<UavStateDoc<'a>>,
+    /// The routes produced.
+    routes: Vec<RouteDoc<'a>>,
+    /// UAVs left without a route (they keep their trajectories).
+    unrouted: Vec<&'a str>,
+    /// Wall time of the decision (s).
+    compute_s: f64,
+}
+
+impl<'a> DecisionDoc<'a> {
+    fn new(s: &'a Scenario, r: &'a DecisionRecord) -> Self {
+        DecisionDoc {
+            threats: &r.threats,
+            targets: r.targets.iter().map(|&j| s.targets[j].id.as_str()).collect(),
+            uavs: r
+                .uavs
+                .iter()
+                .map(|a| UavStateDoc {
+                    id: &s.uavs[a.uav].id,
+                    position: a.pose.position,
+                    heading: a.pose.heading,
+                    target: &s.targets[a.target].id,
+                })
+                .collect(),
+            routes: r.routes.iter().map(|x| RouteDoc::new(s, x)).collect(),
+            unrouted: r.unrouted.iter().map(|&i| s.uavs[i].id.as_str()).collect(),
+            compute_s: r.compute_s,
+        }
+    }
 }
 
 /// `sim.json` as bytes (pretty JSON, trailing newline).
 pub fn sim_json(r: &SimResult) -> Vec<u8> {
     let s = &r.scenario;
-    let d = &r.initial.decision;
-    let tri = &r.initial.planner.triangulation;
-    let tid = |j: usize| s.targets[d.targets[j]].id.as_str();
-    let assignment = d.assignment.as_ref().map(|(problem, a)| AssignmentDoc {
-        targets: a.targets.iter().map(|t| t.map(tid)).collect(),
-        objective: a.objective,
-        unassigned: a.unassigned.iter().map(|&i| s.uavs[d.agents[i].uav].id.as_str()).collect(),
-        patterns: crate::assignment::pattern_table(problem)
-            .unwrap_or_default()
-            .into_iter()
-            .map(|p| PatternDoc { pattern: p.pattern, targets: p.targets.iter().map(|t| t.map(tid)).collect(), objective: p.objective })
-            .collect(),
-    });
-    let plan = PlanDoc {
-        scenario: s,
-        notes: scenario_notes(s),
-        triangulation: TriangulationDoc::new(tri, &d.paths.graph),
-        graph: GraphDoc::new(tri, &d.paths.graph),
-        costs: CostsDoc::new(&d.paths.costs),
-        assignment,
-        timings: d.timings,
-        routes: d.routes.iter().map(|x| route_doc(s, x)).collect(),
-    };
+    let plan = PlanDoc::new(&r.initial);
     let uid = |i: usize| s.uavs[i].id.as_str();
     let events = r
         .events
@@ -212,16 +160,12 @@ pub fn sim_json(r: &SimResult) -> Vec<u8> {
                 EventKind::PopupDetected { popup, threat, by, by_position } => {
                     EventDoc::PopupDetected { t, popup: *popup, threat: *threat, by: by.map(uid), by_position: *by_position }
                 }
-                EventKind::Replan(rec) => {
-                    let (targets, uavs, routes, unrouted) = decision_parts(s, rec);
-                    EventDoc::Replan { t, threats: &rec.threats, targets, uavs, routes, unrouted, compute_s: rec.compute_s }
-                }
+                EventKind::Replan(rec) => EventDoc::Replan { t, decision: DecisionDoc::new(s, rec) },
                 EventKind::Strike { uav, target, effective } => {
                     EventDoc::Strike { t, uav: uid(*uav), target: &s.targets[*target].id, effective: *effective }
                 }
                 EventKind::TargetDestroyed { target } => EventDoc::TargetDestroyed { t, target: &s.targets[*target].id },
                 EventKind::Reassign { record, objective } => {
-                    let (targets, uavs, routes, unrouted) = decision_parts(s, record);
                     let assignment = Ordered(
                         record.routes.iter().map(|x| (s.uavs[x.uav].id.clone(), s.targets[x.target].id.as_str())).collect(),
                     );
@@ -229,12 +173,7 @@ pub fn sim_json(r: &SimResult) -> Vec<u8> {
                         t,
                         assignment,
                         objective: objective.is_finite().then_some(*objective),
-                        threats: &record.threats,
-                        targets,
-                        uavs,
-                        routes,
-                        unrouted,
-                        compute_s: record.compute_s,
+                        decision: DecisionDoc::new(s, record),
                     }
                 }
                 EventKind::Hold { uav, target } => EventDoc::Hold { t, uav: uid(*uav), target: &s.targets[*target].id },

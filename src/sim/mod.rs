@@ -60,7 +60,7 @@ pub mod exposure;
 pub mod live;
 
 use crate::assignment::Solver;
-use crate::decide::{Agent, DecideError, Decision, Route, Targeting};
+use crate::decide::{Agent, DecideError, MissionPlan, Route, Targeting, plan_mission};
 use crate::geom::Pose;
 use crate::plan::Planner;
 use crate::scenario::{Reassign, Scenario, Threat};
@@ -250,22 +250,13 @@ pub struct Summary {
     pub end_time: f64,
 }
 
-/// The t = 0 plan: the planner state before any pop-up, and the decision.
-#[derive(Clone, Debug)]
-pub struct InitialPlan {
-    /// Triangulation and field of the known threats.
-    pub planner: Planner,
-    /// The t = 0 decision (graph, costs, assignment, routes).
-    pub decision: Decision,
-}
-
 /// A finished simulation.
 #[derive(Clone, Debug)]
 pub struct SimResult {
     /// The scenario.
     pub scenario: Scenario,
     /// The t = 0 plan (Fig. 10; the "initial" trajectories of Fig. 11).
-    pub initial: InitialPlan,
+    pub initial: MissionPlan,
     /// Every event, in order (the `replan` routes are Fig. 11's updated trajectories; the
     /// `popup_detected` events give the pop-up and detection positions).
     pub events: Vec<Event>,
@@ -336,7 +327,7 @@ struct Sim<'a> {
     opts: SimOptions,
     planner: Planner,
     live: Option<live::LiveGraph>,
-    initial: InitialPlan,
+    initial: MissionPlan,
     uavs: Vec<UavState>,
     hits: Vec<u32>,
     destroyed: Vec<Option<f64>>,
@@ -353,12 +344,11 @@ enum Cand {
 
 impl<'a> Sim<'a> {
     fn new(s: &'a Scenario, opts: &SimOptions) -> Result<Self, SimError> {
-        let mut planner = Planner::for_scenario(s)?;
-        let snapshot = planner.clone();
-        let agents: Vec<Agent> =
-            s.uavs.iter().enumerate().map(|(i, u)| Agent { uav: i, pose: Pose::new(u.position, u.heading) }).collect();
-        let targets: Vec<usize> = (0..s.targets.len()).collect();
-        let decision = planner.decide(s, &agents, &targets, Targeting::Assign(opts.solver))?;
+        // The t = 0 plan, as `uavcoop plan` makes it; the simulation's planner starts from its
+        // state (a decision changes only the planner's timings).
+        let initial = plan_mission(s, opts.solver)?;
+        let planner = initial.planner.clone();
+        let decision = &initial.decision;
         let live = opts.incremental.then(|| {
             let mut live = live::LiveGraph::from_graph(&planner.triangulation, planner.params, &decision.paths.graph);
             let goals: Vec<crate::geom::Vec2> = s.targets.iter().map(|t| t.position).collect();
@@ -380,7 +370,7 @@ impl<'a> Sim<'a> {
             opts: *opts,
             planner,
             live,
-            initial: InitialPlan { planner: snapshot, decision },
+            initial,
             uavs,
             hits: vec![0; s.targets.len()],
             destroyed: vec![None; s.targets.len()],
