@@ -144,14 +144,8 @@ fn plan_workload() {
     let no_field = ThreatField::new(&[]);
     let g = Graph::build(&tri, &no_field, &params, &[], &[]);
     let mids: Vec<Vec2> = g.positions[..g.num_midpoints()].to_vec();
-    let cents: Vec<Vec2> = (0..tri.num_triangles())
-        .map(|t| {
-            let [a, b, c] = tri.triangle_positions(t);
-            Vec2::new((a.x + b.x + c.x) / 3.0, (a.y + b.y + c.y) / 3.0)
-        })
-        .collect();
-    let r2 = params.no_fly_radius * params.no_fly_radius;
-    let threshold = 1.0 / (r2 * r2);
+    let cents: Vec<Vec2> = (0..tri.num_triangles()).map(|t| tri.centroid(t)).collect();
+    let threshold = params.no_fly_threshold();
     let mut best = (f64::INFINITY, f64::INFINITY);
     let mut vals = vec![0.0; mids.len()];
     let mut dec = vec![Exceedance::default(); cents.len()];

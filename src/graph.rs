@@ -60,6 +60,12 @@ pub struct GraphParams {
 }
 
 impl GraphParams {
+    /// `1 / no_fly_radius^4`: a triangle whose centroid has a larger `J` is no-fly (SPEC §3).
+    pub fn no_fly_threshold(&self) -> f64 {
+        let r2 = self.no_fly_radius * self.no_fly_radius;
+        1.0 / (r2 * r2)
+    }
+
     /// From the scenario's tables.
     pub fn new(weights: Weights, planner: &PlannerParams) -> Self {
         GraphParams { weights, safe_distance: planner.safe_distance, no_fly_radius: planner.no_fly_radius }
@@ -149,16 +155,10 @@ impl Graph {
         let j_max = midpoint_j.iter().copied().fold(0.0, f64::max);
         let n_tri = tri.num_triangles();
         let (no_fly, centroid_bound) = if params.no_fly_radius > 0.0 {
-            let centroids: Vec<Vec2> = (0..n_tri)
-                .map(|t| {
-                    let [a, b, c] = tri.triangle_positions(t);
-                    Vec2::new((a.x + b.x + c.x) / 3.0, (a.y + b.y + c.y) / 3.0)
-                })
-                .collect();
+            let centroids: Vec<Vec2> = (0..n_tri).map(|t| tri.centroid(t)).collect();
             // Only `J > threshold` matters here: a certified decision, exact (that of the direct
             // sum), and much cheaper than the value to 1e-6.
-            let r2 = params.no_fly_radius * params.no_fly_radius;
-            let threshold = 1.0 / (r2 * r2);
+            let threshold = params.no_fly_threshold();
             let mut decided = vec![Exceedance::default(); n_tri];
             let clock = std::time::Instant::now();
             field.exceedance_batch(&centroids, threshold, &mut decided);

@@ -333,6 +333,12 @@ impl Triangulation {
         self.triangle(t).map(|i| self.vertex(i))
     }
 
+    /// The centroid of triangle `t` (m): the key point of its no-fly test (SPEC §3).
+    pub fn centroid(&self, t: usize) -> Vec2 {
+        let [a, b, c] = self.triangle_positions(t);
+        Vec2::new((a.x + b.x + c.x) / 3.0, (a.y + b.y + c.y) / 3.0)
+    }
+
     /// The edge indices of triangle `t`.
     pub fn triangle_edges(&self, t: usize) -> [usize; 3] {
         self.topo.tri_edges[t].map(|i| i as usize)

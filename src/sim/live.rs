@@ -177,16 +177,6 @@ pub struct LiveDecision {
     pub stats: ReplanStats,
 }
 
-fn centroid(tri: &Triangulation, t: usize) -> Vec2 {
-    let [a, b, c] = tri.triangle_positions(t);
-    Vec2::new((a.x + b.x + c.x) / 3.0, (a.y + b.y + c.y) / 3.0)
-}
-
-fn no_fly_threshold(params: &GraphParams) -> f64 {
-    let r2 = params.no_fly_radius * params.no_fly_radius;
-    1.0 / (r2 * r2)
-}
-
 /// Minimum length of a parallel chunk of the streaming passes.
 const CHUNK: usize = 8192;
 
@@ -204,7 +194,7 @@ impl LiveGraph {
             edge_born: vec![0; n_e],
             born_log: Vec::new(),
             tri_verts: (0..n_t).map(|t| tri.triangle(t).map(|v| v as u32)).collect(),
-            tri_centroid: (0..n_t).map(|t| centroid(tri, t)).collect(),
+            tri_centroid: (0..n_t).map(|t| tri.centroid(t)).collect(),
             tri_bound: if params.no_fly_radius > 0.0 { g.centroid_bound.clone() } else { vec![0.0; n_t] },
             tri_no_fly: g.no_fly.clone(),
             tri_pair_max: vec![0.0; n_t],
@@ -278,7 +268,7 @@ impl LiveGraph {
                 }
             });
         let no_fly = self.params.no_fly_radius > 0.0;
-        let threshold = no_fly_threshold(&self.params);
+        let threshold = self.params.no_fly_threshold();
         // No-fly decisions stay exact (they are the direct sum's, see `ThreatField::exceedance`):
         // a no-fly triangle stays no-fly (the direct sum only grows); one that is not keeps an
         // upper bound of the direct sum at its centroid, grown by the same term with the same
@@ -351,7 +341,7 @@ impl LiveGraph {
             let verts = tri.triangle(t).map(|v| v as u32);
             if !(t < old_t && verts == self.tri_verts[t]) {
                 self.tri_verts[t] = verts;
-                self.tri_centroid[t] = centroid(tri, t);
+                self.tri_centroid[t] = tri.centroid(t);
                 if no_fly {
                     fresh_t.push(t);
                 } else {
