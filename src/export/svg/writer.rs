@@ -216,6 +216,15 @@ impl Svg {
         }
     }
 
+    /// ` class="…"` (when not empty), then a raw attribute string `extra` (when not empty).
+    fn class_and(&mut self, class: &str, extra: &str) {
+        self.class(class);
+        if !extra.is_empty() {
+            self.out.push(' ');
+            self.out.push_str(extra);
+        }
+    }
+
     /// `<rect>`.
     pub fn rect(&mut self, x: f64, y: f64, w: f64, h: f64, class: &str) {
         self.rect_styled(x, y, w, h, class, "");
@@ -228,11 +237,7 @@ impl Svg {
         self.attr_num("y", y);
         self.attr_num("width", w);
         self.attr_num("height", h);
-        self.class(class);
-        if !extra.is_empty() {
-            self.out.push(' ');
-            self.out.push_str(extra);
-        }
+        self.class_and(class, extra);
         self.out.push_str("/>\n");
     }
 
@@ -258,11 +263,7 @@ impl Svg {
             self.num(y);
         }
         self.out.push('"');
-        self.class(class);
-        if !extra.is_empty() {
-            self.out.push(' ');
-            self.out.push_str(extra);
-        }
+        self.class_and(class, extra);
         self.out.push_str("/>\n");
     }
 
@@ -285,11 +286,7 @@ impl Svg {
         self.out.push_str("<path d=\"");
         self.out.push_str(d.as_str());
         self.out.push('"');
-        self.class(class);
-        if !extra.is_empty() {
-            self.out.push(' ');
-            self.out.push_str(extra);
-        }
+        self.class_and(class, extra);
         self.out.push_str("/>\n");
     }
 
@@ -299,11 +296,7 @@ impl Svg {
         self.out.push_str("<text");
         self.attr_num("x", x);
         self.attr_num("y", y);
-        self.class(class);
-        if !extra.is_empty() {
-            self.out.push(' ');
-            self.out.push_str(extra);
-        }
+        self.class_and(class, extra);
         self.out.push('>');
         push_escaped(&mut self.out, s);
         self.out.push_str("</text>\n");
