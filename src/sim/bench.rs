@@ -16,7 +16,7 @@
 
 use crate::decide::{Agent, Targeting};
 use crate::generate::{GenerateParams, generate};
-use crate::geom::{Pose, Vec2};
+use crate::geom::Vec2;
 use crate::graph::GraphParams;
 use crate::plan::Planner;
 use crate::scenario::Threat;
@@ -187,8 +187,7 @@ pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchR
     let mut planner = Planner::for_scenario(&scenario).map_err(crate::sim::SimError::from)?;
     let targets: Vec<usize> = (0..scenario.targets.len()).collect();
     let keep: Vec<usize> = (0..uavs).map(|i| i % scenario.targets.len()).collect();
-    let start: Vec<Agent> =
-        scenario.uavs.iter().enumerate().map(|(i, u)| Agent { uav: i, pose: Pose::new(u.position, u.heading) }).collect();
+    let start = Agent::initial(&scenario);
     let d0 = planner.decide(&scenario, &start, &targets, Targeting::Keep(&keep)).map_err(crate::sim::SimError::from)?;
     let clock = Instant::now();
     let mut live = LiveGraph::from_graph(&planner.triangulation, planner.params, &d0.paths.graph);
