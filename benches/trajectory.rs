@@ -191,7 +191,7 @@ fn report_layouts(n: usize) {
         let t = Trajectory::generate(r.start, &r.waypoints, r.target, R_MIN);
         t.check(R_MIN, r.start, r.target).expect("valid trajectory");
         t.check_waypoints(&r.waypoints).expect("passes its waypoints");
-        let q = quality(r.start, &r.waypoints, r.target, R_MIN, &t);
+        let q = quality(r.start, &r.waypoints, r.target, R_MIN, &t, None);
         for (k, (seg, &x)) in t.segments().iter().zip(&q.segment_ratios).enumerate() {
             let is_last = k + 1 == t.segments().len();
             if is_last {

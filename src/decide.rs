@@ -10,7 +10,10 @@ use crate::assignment::{self, AssignError, Assignment, PairCost, PatternBest, Pr
 use crate::geom::{Pose, Vec2};
 use crate::plan::{PathSet, Planner, Timings};
 use crate::scenario::Scenario;
-use crate::trajectory::{self, Quality, Trajectory, Waypoint};
+use crate::airspace::{NoFlyIndex, RouteAirspace};
+use crate::scenario::TrajectoryMode;
+use crate::trajectory::corridor::RectAirspace;
+use crate::trajectory::{self, Portal, Quality, Trajectory, Waypoint};
 use crate::triangulation::{NONE, Triangulation, TriangulationError};
 use rayon::prelude::*;
 use std::time::Instant;
@@ -48,22 +51,29 @@ pub struct Route {
     pub uav: usize,
     /// Index in `scenario.targets`.
     pub target: usize,
-    /// The optimal path's waypoints with their SPEC §5 headings.
+    /// Where the trajectory passes each portal of the optimal path, with its heading (SPEC §5).
     pub waypoints: Vec<Waypoint>,
     /// The flyable trajectory from the UAV's pose through the waypoints to the target.
     pub trajectory: Trajectory,
     /// Quality figures of the trajectory.
     pub quality: Quality,
-    /// How much of the trajectory leaves the path's corridor or enters no-fly triangles.
+    /// How much of the trajectory leaves the region, the path's corridor or enters no-fly
+    /// triangles.
     pub keep_out: KeepOut,
+    /// Length of the pulled polyline (m; corridor mode, SPEC §5.1), the lower bound of any
+    /// corridor trajectory; `None` in paper mode.
+    pub pulled_length: Option<f64>,
 }
 
 /// The keep-out question: does the flown curve stay where the path planner said it was safe?
 /// `Default`: not measured yet.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct KeepOut {
-    /// Length of the trajectory inside no-fly triangles (m).
+    /// Length of the trajectory inside no-fly triangles that hold neither its start nor its
+    /// target (m).
     pub no_fly_length: f64,
+    /// Length of the trajectory outside the region (m).
+    pub outside_region_length: f64,
     /// Length of the trajectory outside the triangles of its path corridor (m).
     pub outside_corridor_length: f64,
     /// The corridor: triangles holding the path's graph edges (triangle indices, sorted).
@@ -80,6 +90,7 @@ const ARC_CHORD_SAGITTA: f64 = 0.5;
 /// with the triangles holding its start and its target; `no_fly` has one flag per triangle.
 pub fn keep_out(
     tri: &Triangulation,
+    region: &crate::scenario::Region,
     no_fly: &[bool],
     start_tris: &[usize],
     mids: &[usize],
@@ -154,10 +165,19 @@ pub fn keep_out(
     };
     let mut met_tris: Vec<usize> = met.iter().map(|&(t, _)| t).collect();
     met_tris.dedup();
+    let allowed = |t: &usize| start_tris.contains(t) || goal_tris.contains(t);
     // `+ 0.0`: an empty f64 sum is -0.0.
-    let no_fly_length = met_tris.iter().filter(|&&t| no_fly[t]).map(|&t| inside(t)).sum::<f64>() + 0.0;
+    let no_fly_length =
+        met_tris.iter().filter(|&&t| no_fly[t] && !allowed(&t)).map(|&t| inside(t)).sum::<f64>() + 0.0;
     let in_corridor: f64 = corridor.iter().map(|&t| inside(t)).sum();
-    KeepOut { no_fly_length, outside_corridor_length: (traj.length() - in_corridor).max(0.0), corridor }
+    let region = RectAirspace { min: region.min, max: region.max };
+    let outside_region_length = pieces.iter().map(|p| region.outside_length(p)).sum::<f64>() + 0.0;
+    KeepOut {
+        no_fly_length,
+        outside_region_length,
+        outside_corridor_length: (traj.length() - in_corridor).max(0.0),
+        corridor,
+    }
 }
 
 /// Widening of a piece's bounding box (m): far above the rounding of the positions it bounds.
@@ -274,14 +294,27 @@ pub fn plan_mission(s: &Scenario, solver: Solver) -> Result<MissionPlan, DecideE
     Ok(MissionPlan { scenario: s.clone(), planner, decision, patterns, solver, timings })
 }
 
-/// Build one UAV's route along a path given as the triangulation edges of its waypoints (SPEC §5):
-/// waypoint headings and trajectory, and with `figures` also its quality and keep-out figures
-/// ([`measure_route`]). Shared by [`Planner::decide`] and the simulation's incremental replans,
-/// so both make routes the same way.
+/// The portals of a path given as the triangulation edges of its waypoints, with their windows
+/// for `safe_distance` (m; SPEC §5).
+pub fn portals(tri: &Triangulation, mids: &[usize], safe_distance: f64) -> Vec<Portal> {
+    mids.iter()
+        .map(|&e| {
+            let [u, v] = tri.edge(e);
+            Portal::new([tri.vertex(u), tri.vertex(v)], [tri.is_threat_vertex(u), tri.is_threat_vertex(v)], safe_distance)
+        })
+        .collect()
+}
+
+/// Build one UAV's route along a path given as the triangulation edges of its waypoints (SPEC §5),
+/// in the scenario's trajectory mode: its waypoints and trajectory, and with `figures` also its
+/// quality and keep-out figures ([`measure_route`]). Shared by [`Planner::decide`] and the
+/// simulation's incremental replans, so both make routes the same way. `no_fly_index` indexes
+/// the no-fly triangles of `no_fly` (one flag per triangle of `tri`).
 #[allow(clippy::too_many_arguments)]
 pub fn build_route(
     tri: &Triangulation,
     no_fly: &[bool],
+    no_fly_index: &NoFlyIndex,
     scenario: &Scenario,
     agent: &Agent,
     target: usize,
@@ -291,17 +324,23 @@ pub fn build_route(
     figures: bool,
 ) -> Route {
     let goal = scenario.targets[target].position;
-    let marks: Vec<(Vec2, [Vec2; 2])> = mids
-        .iter()
-        .map(|&e| {
-            let [u, v] = tri.edge(e);
-            let (a, b) = (tri.vertex(u), tri.vertex(v));
-            (a.midpoint(b), [a, b])
-        })
-        .collect();
-    let waypoints = trajectory::waypoint_headings(&marks, goal);
+    let portals = portals(tri, mids, scenario.planner.safe_distance);
     let r_min = scenario.uavs[agent.uav].min_turn_radius;
-    let traj = Trajectory::generate(agent.pose, &waypoints, goal, r_min);
+    let (waypoints, traj, pulled_length) = match scenario.planner.trajectory {
+        TrajectoryMode::Paper => {
+            let waypoints = trajectory::waypoint_headings(&portals, goal);
+            let traj = Trajectory::generate(agent.pose, &waypoints, goal, r_min);
+            (waypoints, traj, None)
+        }
+        TrajectoryMode::Corridor => {
+            let mut allowed: Vec<usize> = start_tris.iter().chain(goal_tris).copied().collect();
+            allowed.sort_unstable();
+            allowed.dedup();
+            let airspace = RouteAirspace { index: no_fly_index, allowed: &allowed };
+            let c = trajectory::corridor_route(agent.pose, &portals, goal, r_min, &airspace);
+            (c.waypoints, c.trajectory, Some(c.pulled_length))
+        }
+    };
     let mut route = Route {
         uav: agent.uav,
         target,
@@ -309,6 +348,7 @@ pub fn build_route(
         trajectory: traj,
         quality: Quality::default(),
         keep_out: KeepOut::default(),
+        pulled_length,
     };
     if figures {
         measure_route(&mut route, tri, no_fly, scenario, agent, mids, start_tris, goal_tris);
@@ -332,8 +372,8 @@ pub fn measure_route(
 ) {
     let goal = scenario.targets[route.target].position;
     let r_min = scenario.uavs[agent.uav].min_turn_radius;
-    route.quality = trajectory::quality(agent.pose, &route.waypoints, goal, r_min, &route.trajectory);
-    route.keep_out = keep_out(tri, no_fly, start_tris, mids, goal_tris, &route.trajectory);
+    route.quality = trajectory::quality(agent.pose, &route.waypoints, goal, r_min, &route.trajectory, route.pulled_length);
+    route.keep_out = keep_out(tri, &scenario.region, no_fly, start_tris, mids, goal_tris, &route.trajectory);
 }
 
 impl Planner {
@@ -386,7 +426,8 @@ impl Planner {
         let t_traj = Instant::now();
         let tri = &self.triangulation;
         let graph = &paths.graph;
-        let planned: Vec<Option<Route>> = agents
+        let no_fly_index = NoFlyIndex::new(tri, &graph.no_fly, &scenario.region);
+        let mut planned: Vec<Option<(Route, Vec<usize>, usize)>> = agents
             .par_iter()
             .zip(columns.par_iter())
             .enumerate()
@@ -394,20 +435,32 @@ impl Planner {
                 let col = (*col)?;
                 let path = paths.path(i, col)?;
                 let mids: Vec<usize> = path.waypoints.iter().map(|&w| graph.midpoint_edge(w)).collect();
-                Some(build_route(
+                let route = build_route(
                     tri,
                     &graph.no_fly,
+                    &no_fly_index,
                     scenario,
                     agent,
                     targets[col],
                     &mids,
                     &graph.start_triangles[i],
                     &graph.target_triangles[col],
-                    true,
-                ))
+                    false,
+                );
+                Some((route, mids, col))
             })
             .collect();
         self.timings.trajectories = t_traj.elapsed().as_secs_f64();
+        // The report figures describe the routes and decide nothing: measured after them.
+        let t_figures = Instant::now();
+        planned.par_iter_mut().enumerate().for_each(|(i, p)| {
+            if let Some((route, mids, col)) = p {
+                let (st, gt) = (&graph.start_triangles[i], &graph.target_triangles[*col]);
+                measure_route(route, tri, &graph.no_fly, scenario, &agents[i], mids, st, gt);
+            }
+        });
+        self.timings.figures = t_figures.elapsed().as_secs_f64();
+        let planned: Vec<Option<Route>> = planned.into_iter().map(|p| p.map(|(r, _, _)| r)).collect();
 
         let mut routes = Vec::with_capacity(agents.len());
         let mut unrouted = Vec::new();
@@ -443,6 +496,7 @@ mod tests {
         for seed in 0..12 {
             let mut s = generate(&GenerateParams { uavs: 3, targets: 2, threats: 40, seed, ..GenerateParams::default() }).unwrap();
             s.planner.no_fly_radius *= 1.1; // more no-fly triangles, for trajectories to cut through
+            s.planner.trajectory = TrajectoryMode::Paper; // loops that cross them
             let plan = plan_mission(&s, Solver::Exact).unwrap();
             assert!(!plan.decision.routes.is_empty(), "seed {seed}: no route to check");
             let tri = &plan.planner.triangulation;
@@ -456,7 +510,10 @@ mod tests {
                     let p = r.trajectory.pose_at((k as f64 + 0.5) * ds).position;
                     let tris = tri.locate(p);
                     let tris = tris.triangles();
-                    if tris.iter().any(|&t| g.no_fly[t]) {
+                    let allowed = |t: &usize| {
+                        g.start_triangles[r.uav].contains(t) || g.target_triangles[r.target].contains(t)
+                    };
+                    if tris.iter().any(|t| g.no_fly[*t] && !allowed(t)) {
                         nf += ds;
                     }
                     if !tris.iter().any(|t| r.keep_out.corridor.binary_search(t).is_ok()) {

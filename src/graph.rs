@@ -206,6 +206,11 @@ impl Graph {
         for (i, tris) in start_triangles.iter().chain(target_triangles.iter()).enumerate() {
             let node = (n_mid + i) as u32;
             eligible_of(tris, &mut near);
+            if tris.is_empty() {
+                // Outside the region (a start in flight): the boundary edges it faces (SPEC §3).
+                let p = if i < starts.len() { starts[i] } else { targets[i - starts.len()] };
+                near.extend(tri.boundary_edges_facing(p).into_iter().map(|e| edge_node[e]).filter(|&n| n != NONE));
+            }
             for &m in &near {
                 push(&mut edges, m, node, &positions);
             }

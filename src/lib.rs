@@ -8,6 +8,7 @@
 //! [`scenario`] → [`field`] → [`triangulation`] → [`graph`] → [`search`] → [`plan`] →
 //! [`assignment`] → [`trajectory`] → [`sim`] → [`export`].
 
+pub mod airspace;
 pub mod assignment;
 pub mod decide;
 pub mod export;

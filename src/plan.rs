@@ -109,6 +109,8 @@ pub struct Timings {
     pub assignment: f64,
     /// Trajectory generation.
     pub trajectories: f64,
+    /// The routes' report figures (quality, keep-out), measured after the trajectories.
+    pub figures: f64,
     /// The whole run.
     pub total: f64,
 }

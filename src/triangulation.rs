@@ -458,6 +458,30 @@ impl Triangulation {
         None
     }
 
+    /// The region-boundary edges whose outer side holds `p` strictly (SPEC §3, a start outside
+    /// the region): the hull edges with `p` right of their counter-clockwise direction, sorted.
+    /// Empty for a point in the region. `O(edges)`.
+    pub fn boundary_edges_facing(&self, p: Vec2) -> Vec<usize> {
+        let mut out = Vec::new();
+        if !p.is_finite() {
+            return out;
+        }
+        for (e, tris) in self.topo.edge_tris.iter().enumerate() {
+            let inner = match *tris {
+                [t, NONE] | [NONE, t] if t != NONE => t as usize,
+                _ => continue,
+            };
+            let [u, v] = self.edge(e);
+            let [a, b, c] = self.triangle(inner);
+            // The edge's direction as it runs counter-clockwise in its triangle.
+            let (from, to) = if (a, b) == (u, v) || (b, c) == (u, v) || (c, a) == (u, v) { (u, v) } else { (v, u) };
+            if crate::geom::orient(self.vertex(from), self.vertex(to), p) < 0.0 {
+                out.push(e);
+            }
+        }
+        out
+    }
+
     /// The triangles sharing an edge with triangle `t`.
     pub fn neighbours(&self, t: usize) -> impl Iterator<Item = usize> + '_ {
         self.topo.tri_edges[t].iter().flat_map(move |&e| self.topo.edge_tris[e as usize]).filter(move |&u| u != NONE && u as usize != t).map(|u| u as usize)

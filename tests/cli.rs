@@ -88,6 +88,7 @@ fn outputs_are_deterministic_apart_from_times() {
                 Value::Object(m) => {
                     m.remove("timings");
                     m.remove("compute_s");
+                    m.remove("report_s");
                     m.values_mut().for_each(walk);
                 }
                 Value::Array(a) => a.iter_mut().for_each(walk),

@@ -169,6 +169,7 @@ fn strip_times(json: &[u8]) -> String {
             serde_json::Value::Object(m) => {
                 m.remove("timings");
                 m.remove("compute_s");
+                m.remove("report_s");
                 m.values_mut().for_each(strip);
             }
             serde_json::Value::Array(a) => a.iter_mut().for_each(strip),

@@ -64,6 +64,11 @@ enum EventDoc<'a> {
         #[serde(flatten)]
         decision: DecisionDoc<'a>,
     },
+    Loiter {
+        t: f64,
+        uav: &'a str,
+        target: &'a str,
+    },
     Hold {
         t: f64,
         uav: &'a str,
@@ -101,10 +106,11 @@ struct SimDoc<'a> {
 }
 
 /// Notes on the simulation model that a reader of `sim.json` needs.
-pub const SIM_NOTES: [&str; 3] = [
+pub const SIM_NOTES: [&str; 4] = [
     "event times are exact crossings/arrivals; tracks are sampled every simulation.sample_dt and at every event",
     "exposure is the integral of J over time along the flown track with the threats known at each moment (adaptive Gauss-Kronrod, 1e-6 relative)",
     "reassign = none: a UAV whose target is destroyed holds (leaves the mission); a strike on a destroyed target has effective = false",
+    "reassign = all: a UAV left without a route keeps its trajectory while its target lives; once the target is destroyed it loiters (circles left at r_min from its pose, a loiter event) and every later decision tries to route it again",
 ];
 
 /// The state and outcome of one replan or reassignment: enough to recompute it from scratch.
@@ -118,10 +124,12 @@ struct DecisionDoc<'a> {
     uavs: Vec<UavStateDoc<'a>>,
     /// The routes produced.
     routes: Vec<RouteDoc<'a>>,
-    /// UAVs left without a route (they keep their trajectories).
+    /// UAVs left without a route (they keep their trajectories while their targets live).
     unrouted: Vec<&'a str>,
-    /// Wall time of the decision (s).
+    /// Wall time from the event to the new trajectories (s).
     compute_s: f64,
+    /// Wall time of the routes' report figures computed afterwards (s).
+    report_s: f64,
 }
 
 impl<'a> DecisionDoc<'a> {
@@ -142,6 +150,7 @@ impl<'a> DecisionDoc<'a> {
             routes: r.routes.iter().map(|x| RouteDoc::new(s, x)).collect(),
             unrouted: r.unrouted.iter().map(|&i| s.uavs[i].id.as_str()).collect(),
             compute_s: r.compute_s,
+            report_s: r.report_s,
         }
     }
 }
@@ -177,6 +186,7 @@ pub fn sim_json(r: &SimResult) -> Vec<u8> {
                     }
                 }
                 EventKind::Hold { uav, target } => EventDoc::Hold { t, uav: uid(*uav), target: &s.targets[*target].id },
+                EventKind::Loiter { uav, target } => EventDoc::Loiter { t, uav: uid(*uav), target: &s.targets[*target].id },
                 EventKind::End { status } => EventDoc::End { t, status: *status, reason: status.reason() },
             }
         })

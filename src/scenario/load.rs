@@ -20,7 +20,7 @@ mod path;
 mod point;
 mod write;
 
-use super::{ForceOver, Popup, Reassign, Region, Scenario, Target, Threat, Uav, Weights};
+use super::{ForceOver, Popup, TrajectoryMode, Reassign, Region, Scenario, Target, Threat, Uav, Weights};
 use super::{ALTITUDE_BASE, ALTITUDE_STEP, PlannerParams, SimParams};
 use crate::geom::Vec2;
 use path::{FieldPath, line_of_offset, offset_of, path_at};
@@ -115,6 +115,8 @@ pub struct RawPlanner {
     pub no_fly_radius: Option<f64>,
     /// `"assigned"` or `"all"`.
     pub force_over: Option<ForceOver>,
+    /// `"corridor"` or `"paper"`.
+    pub trajectory: Option<TrajectoryMode>,
 }
 
 /// `[simulation]` as written.
@@ -362,6 +364,7 @@ impl Scenario {
     /// | `weights.alpha`, `weights.beta` | 0.5, 0.5 |
     /// | `planner.safe_distance`, `planner.no_fly_radius` | 0 m, 0 m (no-fly triangles off) |
     /// | `planner.force_over` | `"assigned"` |
+    /// | `planner.trajectory` | `"corridor"` (SPEC §5.1; `"paper"` for §5.2) |
     /// | `simulation.dt`, `sample_dt`, `time_limit` | 0.5 s, 1.0 s, 3600 s |
     /// | `simulation.reassign`, `hits_required` | `"all"`, 1 |
     /// | `uav.heading` / `uav.heading_deg` | 0 (east); give at most one of the two |
@@ -457,6 +460,9 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
         }
         if let Some(f) = pl.force_over {
             planner.force_over = f;
+        }
+        if let Some(m) = pl.trajectory {
+            planner.trajectory = m;
         }
     }
 

@@ -112,11 +112,18 @@ pub struct PlannerParams {
     pub no_fly_radius: f64,
     /// Which targets the force term of Eq. 3 sums over (SPEC §4).
     pub force_over: ForceOver,
+    /// How trajectories pass the portals of a path (SPEC §5).
+    pub trajectory: TrajectoryMode,
 }
 
 impl Default for PlannerParams {
     fn default() -> Self {
-        PlannerParams { safe_distance: 0.0, no_fly_radius: 0.0, force_over: ForceOver::Assigned }
+        PlannerParams {
+            safe_distance: 0.0,
+            no_fly_radius: 0.0,
+            force_over: ForceOver::Assigned,
+            trajectory: TrajectoryMode::Corridor,
+        }
     }
 }
 
@@ -129,6 +136,29 @@ pub enum ForceOver {
     Assigned,
     /// Sum over all targets, `g(0)` for an unassigned one.
     All,
+}
+
+/// The two trajectory modes of SPEC §5.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrajectoryMode {
+    /// SPEC §5.1 (the default): through each portal's window at a point and heading the planner
+    /// chooses, as short as it can, inside the region and out of no-fly triangles.
+    #[default]
+    Corridor,
+    /// SPEC §5.2: the paper's literal construction, crossing every edge midpoint orthogonally
+    /// (Eqs. 6–9 with the Dubins fallback), loops included.
+    Paper,
+}
+
+impl TrajectoryMode {
+    /// The name used in scenario files and outputs.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TrajectoryMode::Corridor => "corridor",
+            TrajectoryMode::Paper => "paper",
+        }
+    }
 }
 
 /// What UAVs do after a target is destroyed (SPEC §6).

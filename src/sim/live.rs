@@ -74,6 +74,7 @@
 //! mission) and ~400 ms route building ([`build_route`]: trajectory, quality and keep-out, ~8 ms
 //! of CPU per route), against ~5.8 s from scratch; before, the A* searches alone took ~11 s.
 
+use crate::airspace::NoFlyIndex;
 use crate::decide::{Agent, Route, build_route, measure_route};
 use crate::search::Entry;
 use crate::field::{Exceedance, ThreatField};
@@ -385,6 +386,9 @@ impl LiveGraph {
         let gt: Vec<Vec<usize>> = goals.iter().map(|&p| tri.locate(p).triangles().to_vec()).collect();
         for (tris, &p) in st.iter().chain(gt.iter()).zip(starts.iter().chain(goals)) {
             self.eligible_of(tri, tris, &mut near);
+            if tris.is_empty() {
+                self.boundary_of(tri, p, &mut near);
+            }
             for &e in &near {
                 l_max = l_max.max(self.edge_mid[e].dist(p));
             }
@@ -509,13 +513,14 @@ impl LiveGraph {
         // Trajectories first (the decision), then their report figures (quality, keep-out).
         let clock = Instant::now();
         let no_fly = &self.tri_no_fly;
+        let no_fly_index = NoFlyIndex::new(tri, no_fly, &scenario.region);
         let mut planned: Vec<Option<(Route, f64)>> = agents
             .par_iter()
             .zip(starts.par_iter())
             .zip(found.par_iter())
             .map(|((agent, st), f)| {
                 let (col, mids, w, _) = f.as_ref()?;
-                Some((build_route(tri, no_fly, scenario, agent, targets[*col], mids, st, &goals[*col], false), *w))
+                Some((build_route(tri, no_fly, &no_fly_index, scenario, agent, targets[*col], mids, st, &goals[*col], false), *w))
             })
             .collect();
         let trajectories_s = clock.elapsed().as_secs_f64();
@@ -653,6 +658,12 @@ impl LiveGraph {
         Some(Repair { rebuilt: false, fresh: fresh.len(), repaired, scale: c })
     }
 
+    /// Eligible region-boundary edges whose outer side holds `p` (a start outside the region,
+    /// SPEC §3), appended to `near`.
+    fn boundary_of(&self, tri: &Triangulation, p: Vec2, near: &mut Vec<usize>) {
+        near.extend(tri.boundary_edges_facing(p).into_iter().filter(|&e| self.edge_eligible[e]));
+    }
+
     /// Eligible edges of the triangles `tris`, sorted and deduplicated.
     fn eligible_of(&self, tri: &Triangulation, tris: &[usize], near: &mut Vec<usize>) {
         near.clear();
@@ -747,7 +758,7 @@ impl<'a> Ctx<'a> {
         gt: &[usize],
     ) -> Option<(Vec<usize>, f64, usize)> {
         debug_assert_eq!(goal, pot.goal);
-        if st.is_empty() || gt.is_empty() {
+        if gt.is_empty() {
             return None;
         }
         let n_e = self.live.edge_j.len();
@@ -783,6 +794,9 @@ impl<'a> Ctx<'a> {
             if node == s_node {
                 let mut near = std::mem::take(&mut ws.near);
                 live.eligible_of(self.tri, st, &mut near);
+                if st.is_empty() {
+                    live.boundary_of(self.tri, start, &mut near);
+                }
                 for &e in &near {
                     let w = self.weight(0.0, self.mu(e), live.edge_mid[e].dist(start));
                     relax(ws, s_node, e as u32, w, dist);

@@ -119,10 +119,13 @@ pub struct DecisionRecord {
     pub uavs: Vec<AgentState>,
     /// The routes produced.
     pub routes: Vec<Route>,
-    /// Agents left without a route (they keep their trajectory).
+    /// Agents left without a route: they keep their trajectory while their target is alive, and
+    /// loiter once it is destroyed (SPEC §6).
     pub unrouted: Vec<usize>,
-    /// Wall time of the decision (s).
+    /// Wall time from the event to the new trajectories (s): the latency a vehicle waits for.
     pub compute_s: f64,
+    /// Wall time of the routes' report figures computed afterwards (quality, keep-out, s).
+    pub report_s: f64,
 }
 
 /// What happened.
@@ -161,6 +164,14 @@ pub enum EventKind {
         record: DecisionRecord,
         /// Eq. 3 objective of the assignment.
         objective: f64,
+    },
+    /// A UAV left without a route after its target was destroyed starts circling at `r_min`
+    /// from its pose (SPEC §6, `reassign = "all"`); every later decision tries to route it again.
+    Loiter {
+        /// UAV index.
+        uav: usize,
+        /// Its destroyed target.
+        target: usize,
     },
     /// A UAV whose target was destroyed left the mission (`reassign = "none"`).
     Hold {
@@ -218,6 +229,8 @@ pub enum UavFate {
     Expended,
     /// Left the mission after its target was destroyed (`reassign = "none"`).
     Holding,
+    /// Circling without a route at the end (its target destroyed, no live target reachable).
+    Loitering,
     /// Never had a route.
     Idle,
 }
@@ -272,6 +285,8 @@ struct Flight {
     target: usize,
     trajectory: Trajectory,
     t0: f64,
+    /// Circling without a route (SPEC §6): never arrives.
+    holding: bool,
     /// Piece geometry and start arc lengths (m), cached.
     pieces: Vec<(f64, Piece)>,
 }
@@ -289,7 +304,15 @@ impl Flight {
                 (o, g)
             })
             .collect();
-        Flight { target, trajectory, t0, pieces }
+        Flight { target, trajectory, t0, pieces, holding: false }
+    }
+
+    /// Circling left at `r_min` (m) from `pose` from `t0` for `length` (m): the holding rule.
+    fn hold(target: usize, pose: Pose, r_min: f64, length: f64, t0: f64) -> Self {
+        let piece = Piece::new(pose, length, 1.0 / r_min, crate::trajectory::Construction::Hold);
+        let mut f = Flight::new(target, Trajectory::from_pieces(pose, vec![piece]), t0);
+        f.holding = true;
+        f
     }
 }
 
@@ -409,7 +432,9 @@ impl<'a> Sim<'a> {
         let mut best = f64::INFINITY;
         let mut cands: Vec<(f64, Cand)> = Vec::new();
         for i in self.flying() {
-            cands.push((self.uavs[i].arrival().max(self.t), Cand::Arrive(i)));
+            if self.uavs[i].flight.as_ref().is_some_and(|f| !f.holding) {
+                cands.push((self.uavs[i].arrival().max(self.t), Cand::Arrive(i)));
+            }
         }
         for (k, p) in self.s.popups.iter().enumerate() {
             if self.popup_known[k] {
@@ -504,6 +529,11 @@ impl<'a> Sim<'a> {
         };
         let t = self.t;
         self.events.push(Event { t, kind: EventKind::End { status } });
+        for u in &mut self.uavs {
+            if u.fate == UavFate::Flying && u.flight.as_ref().is_some_and(|f| f.holding) {
+                u.fate = UavFate::Loitering;
+            }
+        }
         let summary = Summary {
             destroyed: self.destroyed.clone(),
             hits: self.hits.clone(),
@@ -568,37 +598,46 @@ impl<'a> Sim<'a> {
             return Ok(());
         }
         if destroyed_now && self.s.simulation.reassign == Reassign::All {
-            self.decide(true)?;
+            let (record, objective) = self.decision(true)?;
+            self.apply(record, objective);
         } else if detected_now {
-            self.decide(false)?;
+            let (record, _) = self.decision(false)?;
+            // A replan that cuts a UAV off from its target (or leaves a loitering UAV without
+            // one) becomes a reassignment, if that routes one of them (SPEC §6).
+            let cut_off: Vec<usize> = record.unrouted.clone();
+            self.apply(record, None);
+            if !cut_off.is_empty() && self.s.simulation.reassign == Reassign::All {
+                let (record, objective) = self.decision(true)?;
+                if record.routes.iter().any(|r| cut_off.contains(&r.uav)) {
+                    self.apply(record, objective);
+                }
+            }
         }
         Ok(())
     }
 
-    /// One decision for every flying UAV: reassignment (`assign`) or replan to kept targets.
-    fn decide(&mut self, assign: bool) -> Result<(), SimError> {
+    /// One decision for every flying UAV: reassignment (`assign`) or replan to kept targets. The
+    /// record and, for a reassignment, its objective; nothing is applied yet.
+    fn decision(&mut self, assign: bool) -> Result<(DecisionRecord, Option<f64>), SimError> {
         let t = self.t;
         let clock = Instant::now();
         let flying: Vec<usize> = self.flying().collect();
         let agents: Vec<Agent> = flying.iter().map(|&i| Agent { uav: i, pose: self.uavs[i].pose_at(t) }).collect();
         let keep: Vec<usize> = flying.iter().map(|&i| self.uavs[i].flight.as_ref().expect("flying").target).collect();
         let targets = self.alive_targets();
-        let (routes, unrouted, objective) = match (&mut self.live, assign) {
+        let (routes, unrouted, objective, report_s) = match (&mut self.live, assign) {
             (Some(live), false) => {
                 let d = live.replan(&self.planner.triangulation, self.s, &agents, &targets, &keep);
-                (d.routes, d.unrouted, None)
+                (d.routes, d.unrouted, None, d.figures_s)
             }
             _ => {
                 let targeting = if assign { Targeting::Assign(self.opts.solver) } else { Targeting::Keep(&keep) };
                 let d = self.planner.decide(self.s, &agents, &targets, targeting)?;
                 let objective = d.assignment.as_ref().map(|(_, a)| a.objective);
-                (d.routes, d.unrouted, objective)
+                (d.routes, d.unrouted, objective, d.timings.figures)
             }
         };
-        let compute_s = clock.elapsed().as_secs_f64();
-        for r in &routes {
-            self.uavs[r.uav].flight = Some(Flight::new(r.target, r.trajectory.clone(), t));
-        }
+        let compute_s = (clock.elapsed().as_secs_f64() - report_s).max(0.0);
         let record = DecisionRecord {
             threats: self.planner.field.threats().to_vec(),
             targets,
@@ -606,13 +645,38 @@ impl<'a> Sim<'a> {
             routes,
             unrouted,
             compute_s,
+            report_s,
         };
-        let kind = if assign {
-            EventKind::Reassign { record, objective: objective.unwrap_or(f64::NAN) }
-        } else {
-            EventKind::Replan(record)
+        Ok((record, if assign { Some(objective.unwrap_or(f64::NAN)) } else { None }))
+    }
+
+    /// Apply a decision: new flights for the routed UAVs; an unrouted UAV keeps its flight while
+    /// its target is alive and loiters once it is destroyed (SPEC §6). Records the event (a
+    /// reassignment when `objective` is given) and the loiter events after it.
+    fn apply(&mut self, record: DecisionRecord, objective: Option<f64>) {
+        let t = self.t;
+        for r in &record.routes {
+            self.uavs[r.uav].flight = Some(Flight::new(r.target, r.trajectory.clone(), t));
+        }
+        let mut loiter = Vec::new();
+        for &i in &record.unrouted {
+            let u = &self.uavs[i];
+            let Some(f) = u.flight.as_ref() else { continue };
+            if self.destroyed[f.target].is_some() && !f.holding {
+                let pose = u.pose_at(t);
+                let r_min = self.s.uavs[i].min_turn_radius;
+                // Long enough to circle until the time limit.
+                let length = (u.speed * (self.s.simulation.time_limit - t)).max(0.0) + 1.0;
+                let target = f.target;
+                self.uavs[i].flight = Some(Flight::hold(target, pose, r_min, length, t));
+                loiter.push(Event { t, kind: EventKind::Loiter { uav: i, target } });
+            }
+        }
+        let kind = match objective {
+            Some(objective) => EventKind::Reassign { record, objective },
+            None => EventKind::Replan(record),
         };
         self.events.push(Event { t, kind });
-        Ok(())
+        self.events.extend(loiter);
     }
 }

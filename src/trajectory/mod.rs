@@ -51,11 +51,13 @@
 //! [`Trajectory::generate`] is O(waypoints); [`Trajectory::pose_at`] is O(log pieces).
 
 mod construct;
+pub mod corridor;
 mod dubins;
 mod piece;
 
 pub use construct::{Eq78Failure, eq6, eq78, eq9, segment_to_point, segment_to_pose};
 pub use dubins::{dubins_path, dubins_shortest, dubins_to_point, dubins_to_point_word};
+pub use corridor::{Airspace, CorridorRoute, Portal, corridor_route, pull};
 pub use piece::{Piece, PieceKind};
 
 use crate::geom::{Pose, Vec2, wrap_angle};
@@ -146,14 +148,16 @@ pub enum Construction {
     Eq8,
     /// Eq. 9: two tangent arcs, one at the limit turn rate.
     Eq9,
-    /// The shortest Dubins path (fallback).
+    /// The shortest Dubins path (fallback; in corridor mode, every leg).
     Dubins(DubinsWord),
+    /// Circling at the limit turn rate while a UAV has no route (SPEC §6, the holding rule).
+    Hold,
 }
 
 impl Construction {
     /// True for the paper's constructions (Eqs. 6–9), whose arcs sweep less than pi.
     pub fn is_paper(self) -> bool {
-        !matches!(self, Construction::Dubins(_))
+        !matches!(self, Construction::Dubins(_) | Construction::Hold)
     }
 }
 
@@ -165,13 +169,14 @@ impl fmt::Display for Construction {
             Construction::Eq8 => f.write_str("eq8"),
             Construction::Eq9 => f.write_str("eq9"),
             Construction::Dubins(w) => write!(f, "dubins-{}", w.as_str()),
+            Construction::Hold => f.write_str("hold"),
         }
     }
 }
 
 /// A construction name that is none of `eq6`–`eq9`, `dubins-<word>`.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown trajectory construction {0:?}: expected eq6, eq7, eq8, eq9 or dubins-<LSL|RSR|LSR|RSL|RLR|LRL|LS|RS|LR|RL>")]
+#[error("unknown trajectory construction {0:?}: expected eq6, eq7, eq8, eq9, hold or dubins-<LSL|RSR|LSR|RSL|RLR|LRL|LS|RS|LR|RL>")]
 pub struct UnknownConstruction(pub String);
 
 impl FromStr for Construction {
@@ -182,6 +187,7 @@ impl FromStr for Construction {
             "eq7" => Construction::Eq7,
             "eq8" => Construction::Eq8,
             "eq9" => Construction::Eq9,
+            "hold" => Construction::Hold,
             _ => {
                 let word = s
                     .strip_prefix("dubins-")
@@ -406,14 +412,18 @@ impl Segment {
     }
 }
 
-/// A waypoint of a path with its SPEC §5 heading (FORMATS.md `waypoints`).
+/// Where a trajectory passes a portal of its path (FORMATS.md `waypoints`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Waypoint {
-    /// Midpoint of the Delaunay edge (m).
+    /// The crossing point (m): on the window in corridor mode, the edge's midpoint in paper mode.
     pub position: Vec2,
-    /// The edge's two endpoints (m).
+    /// The portal: the Delaunay edge's two endpoints (m).
     pub edge: [Vec2; 2],
-    /// Heading of the orthogonal crossing (rad).
+    /// The portal's window (SPEC §5, m).
+    pub window: [Vec2; 2],
+    /// The edge's midpoint, the graph node (m).
+    pub midpoint: Vec2,
+    /// The trajectory's heading at the crossing (rad).
     pub heading: f64,
 }
 
@@ -425,19 +435,20 @@ impl Waypoint {
     }
 }
 
-/// Headings of SPEC §5 for a path's waypoints, given as positions and their Delaunay edges, in
-/// path order, followed by the target.
-///
-/// Waypoint `k` crosses its edge orthogonally towards the next waypoint (the target after the
-/// last): the unit normal `n` of the edge with `n · (p_next − p_k) > 0`. When the next point
-/// lies on the edge's line (`n · (p_next − p_k) = 0`, which a Delaunay path does not produce)
-/// the normal on the side of the previous waypoint's motion is taken (`n · (p_k − p_prev) >= 0`),
-/// and for the first waypoint the edge direction turned by +90°. A degenerate edge (both ends
-/// equal) gives the heading straight towards the next point.
-pub fn waypoint_headings(waypoints: &[(Vec2, [Vec2; 2])], target: Vec2) -> Vec<Waypoint> {
-    let mut out = Vec::with_capacity(waypoints.len());
-    for (k, &(p, edge)) in waypoints.iter().enumerate() {
-        let next = waypoints.get(k + 1).map_or(target, |w| w.0);
+/// Waypoints of SPEC §5.2 (paper mode) for a path's portals, in path order, followed by the
+/// target: each at its edge's midpoint, crossing the edge orthogonally towards the next waypoint
+/// (the target after the last): the unit normal `n` of the edge with `n · (p_next − p_k) > 0`.
+/// When the next point lies on the edge's line (`n · (p_next − p_k) = 0`, which a Delaunay path
+/// does not produce) the normal on the side of the previous waypoint's motion is taken
+/// (`n · (p_k − p_prev) >= 0`), and for the first waypoint the edge direction turned by +90°. A
+/// degenerate edge (both ends equal) gives the heading straight towards the next point.
+pub fn waypoint_headings<P: Copy + Into<Portal>>(portals: &[P], target: Vec2) -> Vec<Waypoint> {
+    let portals: Vec<Portal> = portals.iter().map(|&p| p.into()).collect();
+    let mut out: Vec<Waypoint> = Vec::with_capacity(portals.len());
+    for (k, portal) in portals.iter().enumerate() {
+        let p = portal.midpoint;
+        let edge = portal.edge;
+        let next = portals.get(k + 1).map_or(target, |w| w.midpoint);
         let to_next = next - p;
         let heading = match (edge[1] - edge[0]).normalized() {
             None => to_next.heading(),
@@ -447,14 +458,14 @@ pub fn waypoint_headings(waypoints: &[(Vec2, [Vec2; 2])], target: Vec2) -> Vec<W
                 let flip = if side != 0.0 {
                     side < 0.0
                 } else if k > 0 {
-                    n.dot(p - waypoints[k - 1].0) < 0.0
+                    n.dot(p - out[k - 1].position) < 0.0
                 } else {
                     false
                 };
                 if flip { (-n).heading() } else { n.heading() }
             }
         };
-        out.push(Waypoint { position: p, edge, heading });
+        out.push(Waypoint { position: p, edge, window: portal.window, midpoint: p, heading });
     }
     out
 }
@@ -749,6 +760,7 @@ impl ConstructionCounts {
             Construction::Eq8 => self.eq8 += 1,
             Construction::Eq9 => self.eq9 += 1,
             Construction::Dubins(_) => self.dubins += 1,
+            Construction::Hold => {}
         }
     }
 
@@ -767,12 +779,23 @@ impl ConstructionCounts {
     }
 }
 
-/// How close a trajectory is to the shortest curvature-bounded chain through the same poses.
+/// How a trajectory compares with the polylines and chains it could be measured against.
 /// `Default`: not measured yet (all zero).
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Quality {
     /// Length of the trajectory (m).
     pub length: f64,
+    /// Length of the waypoint polyline: start → edge midpoints → target (m).
+    pub polyline_length: f64,
+    /// `length / polyline_length` (1 when both are 0).
+    pub polyline_ratio: f64,
+    /// Length of the pulled polyline (SPEC §5.1, m): the lower bound of a corridor trajectory;
+    /// absent in paper mode.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pulled_length: Option<f64>,
+    /// `length / pulled_length` (1 when both are 0); absent in paper mode.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pulled_ratio: Option<f64>,
     /// Length of the chain of shortest Dubins paths through the same waypoint poses, the last
     /// segment to the target with a free heading (m).
     pub dubins_chain_length: f64,
@@ -784,32 +807,71 @@ pub struct Quality {
     pub segment_ratios: Vec<f64>,
 }
 
-/// Quality of `trajectory` (made by [`Trajectory::generate`] from the same arguments) against
-/// the shortest Dubins chain through the same waypoint poses.
-pub fn quality(start: Pose, waypoints: &[Waypoint], target: Vec2, r_min: f64, trajectory: &Trajectory) -> Quality {
-    let ratio = |l: f64, d: f64| if d > 0.0 { l / d } else if l > 0.0 { f64::INFINITY } else { 1.0 };
+/// `l / d`, 1 when both are 0.
+fn length_ratio(l: f64, d: f64) -> f64 {
+    if d > 0.0 {
+        l / d
+    } else if l > 0.0 {
+        f64::INFINITY
+    } else {
+        1.0
+    }
+}
+
+/// Quality of `trajectory` (made from the same arguments) against the waypoint polyline, the
+/// pulled polyline when given (corridor mode), and the shortest Dubins chain through the same
+/// waypoint poses. A trajectory with no segments (a UAV that starts on its target) counts no
+/// construction and no segment ratio.
+pub fn quality(
+    start: Pose,
+    waypoints: &[Waypoint],
+    target: Vec2,
+    r_min: f64,
+    trajectory: &Trajectory,
+    pulled_length: Option<f64>,
+) -> Quality {
     let mut constructions = ConstructionCounts::default();
     let mut segment_ratios = Vec::with_capacity(waypoints.len() + 1);
     let mut dubins_chain_length = 0.0;
     let mut a = start;
     let segs = trajectory.segments();
-    for k in 0..=waypoints.len() {
-        let d = match waypoints.get(k) {
-            Some(w) => dubins_shortest(a, w.pose(), r_min).length(),
-            None => dubins_to_point(a, target, r_min).length(),
-        };
-        dubins_chain_length += d;
-        if let Some(seg) = segs.get(k) {
-            constructions.add(seg.construction);
-            let l: f64 = seg.pieces().map(|i| trajectory.pieces()[i].length).sum();
-            segment_ratios.push(ratio(l, d));
-        }
-        if let Some(w) = waypoints.get(k) {
-            a = w.pose();
+    let empty = segs.is_empty() && trajectory.pieces().is_empty();
+    if !empty {
+        for k in 0..=waypoints.len() {
+            let d = match waypoints.get(k) {
+                Some(w) => dubins_shortest(a, w.pose(), r_min).length(),
+                None => dubins_to_point(a, target, r_min).length(),
+            };
+            dubins_chain_length += d;
+            if let Some(seg) = segs.get(k) {
+                constructions.add(seg.construction);
+                let l: f64 = seg.pieces().map(|i| trajectory.pieces()[i].length).sum();
+                segment_ratios.push(length_ratio(l, d));
+            }
+            if let Some(w) = waypoints.get(k) {
+                a = w.pose();
+            }
         }
     }
     let length = trajectory.length();
-    Quality { length, dubins_chain_length, ratio: ratio(length, dubins_chain_length), constructions, segment_ratios }
+    let mut polyline_length = 0.0;
+    let mut p = start.position;
+    for w in waypoints {
+        polyline_length += p.dist(w.midpoint);
+        p = w.midpoint;
+    }
+    polyline_length += p.dist(target);
+    Quality {
+        length,
+        polyline_length,
+        polyline_ratio: length_ratio(length, polyline_length),
+        pulled_length,
+        pulled_ratio: pulled_length.map(|d| length_ratio(length, d)),
+        dubins_chain_length,
+        ratio: length_ratio(length, dubins_chain_length),
+        constructions,
+        segment_ratios,
+    }
 }
 
 #[cfg(test)]

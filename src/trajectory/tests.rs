@@ -410,7 +410,7 @@ proptest! {
         let t = Trajectory::generate(start, &wps, target, r);
         t.check(r, start, target).unwrap();
         t.check_waypoints(&wps).unwrap();
-        let q = quality(start, &wps, target, r, &t);
+        let q = quality(start, &wps, target, r, &t, None);
         prop_assert_eq!(q.constructions.total(), wps.len() + 1);
         prop_assert!(q.segment_ratios.iter().all(|&x| x >= 1.0 - 1e-9));
         prop_assert!(q.ratio >= 1.0 - 1e-9);

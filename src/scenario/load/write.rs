@@ -73,6 +73,7 @@ impl Scenario {
             ForceOver::All => "all",
         };
         let _ = writeln!(s, "force_over = \"{force}\"");
+        let _ = writeln!(s, "trajectory = \"{}\"", p.trajectory.as_str());
         let m = &self.simulation;
         let _ = writeln!(s, "\n[simulation]");
         let _ = writeln!(s, "dt = {}  # s", F(m.dt));

@@ -1,0 +1,222 @@
+//! Where a route may fly (SPEC §5.1): inside the region and out of the no-fly triangles, except
+//! those holding the route's start or its target.
+//!
+//! [`NoFlyIndex`] buckets the no-fly triangles of one decision in a uniform grid over the region,
+//! so that the keep-out length of a trajectory piece costs the few triangles near its bounding box
+//! instead of a walk through the triangulation; [`RouteAirspace`] is the
+//! [`Airspace`](crate::trajectory::Airspace) of one route, used by the corridor construction
+//! to compare candidate legs and by the route's report figures.
+//!
+//! Built once per decision in `O(f + c)` for `f` no-fly triangles over `c <= f` grid cells (plus
+//! the cells their boxes cover); a query costs the cells of the piece's box and an exact
+//! length-inside-triangle per candidate (see [`Piece::length_inside_triangle`]).
+
+use crate::geom::Vec2;
+use crate::scenario::Region;
+use crate::trajectory::corridor::{RectAirspace, piece_box};
+use crate::trajectory::{Airspace, Piece};
+use crate::triangulation::Triangulation;
+
+/// Most grid cells of a [`NoFlyIndex`], whatever the number of triangles.
+pub const MAX_CELLS: usize = 1 << 20;
+
+/// The no-fly triangles of one decision, bucketed in a uniform grid.
+#[derive(Clone, Debug)]
+pub struct NoFlyIndex {
+    min: Vec2,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    /// CSR: cell `c` holds `items[offsets[c]..offsets[c + 1]]`.
+    offsets: Vec<u32>,
+    items: Vec<u32>,
+    /// Per no-fly triangle (in `items`' numbering): its triangle index, vertices and box.
+    triangles: Vec<(usize, [Vec2; 3], [f64; 4])>,
+    region: RectAirspace,
+}
+
+fn tri_box(t: &[Vec2; 3]) -> [f64; 4] {
+    [
+        t[0].x.min(t[1].x).min(t[2].x),
+        t[0].y.min(t[1].y).min(t[2].y),
+        t[0].x.max(t[1].x).max(t[2].x),
+        t[0].y.max(t[1].y).max(t[2].y),
+    ]
+}
+
+fn boxes_meet(a: &[f64; 4], b: &[f64; 4]) -> bool {
+    a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
+}
+
+impl NoFlyIndex {
+    /// Index the triangles of `tri` flagged in `no_fly` (one flag per triangle), in `region`.
+    pub fn new(tri: &Triangulation, no_fly: &[bool], region: &Region) -> NoFlyIndex {
+        let triangles: Vec<(usize, [Vec2; 3], [f64; 4])> = no_fly
+            .iter()
+            .enumerate()
+            .filter(|&(_, &f)| f)
+            .map(|(t, _)| {
+                let v = tri.triangle_positions(t);
+                (t, v, tri_box(&v))
+            })
+            .collect();
+        let size = region.size();
+        let area = (size.x * size.y).max(f64::MIN_POSITIVE);
+        let cells = triangles.len().clamp(1, MAX_CELLS) as f64;
+        let mut cell = (area / cells).sqrt();
+        if !(cell.is_finite() && cell > 0.0) {
+            cell = size.x.max(size.y).max(1.0);
+        }
+        let nx = ((size.x / cell).ceil() as usize).clamp(1, MAX_CELLS);
+        let ny = ((size.y / cell).ceil() as usize).clamp(1, (MAX_CELLS / nx).max(1));
+        // Cells may be wider than `cell` after the clamps: recompute from the counts.
+        let cell = (size.x / nx as f64).max(size.y / ny as f64).max(f64::MIN_POSITIVE);
+        let mut index = NoFlyIndex {
+            min: region.min,
+            cell,
+            nx,
+            ny,
+            offsets: vec![0; nx * ny + 1],
+            items: Vec::new(),
+            triangles,
+            region: RectAirspace { min: region.min, max: region.max },
+        };
+        // Two passes: count, then fill (CSR).
+        let mut counts = vec![0u32; nx * ny];
+        for (_, _, b) in &index.triangles {
+            let (x0, y0, x1, y1) = index.cell_range(b);
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    counts[y * nx + x] += 1;
+                }
+            }
+        }
+        let mut acc = 0u32;
+        for (c, &n) in counts.iter().enumerate() {
+            index.offsets[c] = acc;
+            acc += n;
+        }
+        index.offsets[nx * ny] = acc;
+        index.items = vec![0; acc as usize];
+        let mut fill: Vec<u32> = index.offsets[..nx * ny].to_vec();
+        for (i, (_, _, b)) in index.triangles.iter().enumerate() {
+            let (x0, y0, x1, y1) = index.cell_range(b);
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    let c = y * nx + x;
+                    index.items[fill[c] as usize] = i as u32;
+                    fill[c] += 1;
+                }
+            }
+        }
+        index
+    }
+
+    /// Number of no-fly triangles indexed.
+    pub fn len(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// Whether no triangle is no-fly.
+    pub fn is_empty(&self) -> bool {
+        self.triangles.is_empty()
+    }
+
+    fn cell_range(&self, b: &[f64; 4]) -> (usize, usize, usize, usize) {
+        let ix = |x: f64| (((x - self.min.x) / self.cell).floor().max(0.0) as usize).min(self.nx - 1);
+        let iy = |y: f64| (((y - self.min.y) / self.cell).floor().max(0.0) as usize).min(self.ny - 1);
+        (ix(b[0]), iy(b[1]), ix(b[2]), iy(b[3]))
+    }
+
+    /// Length (m) of `piece` inside no-fly triangles other than those in `allowed` (sorted
+    /// triangle indices). Exact.
+    pub fn no_fly_length(&self, piece: &Piece, allowed: &[usize]) -> f64 {
+        if self.triangles.is_empty() || piece.length == 0.0 {
+            return 0.0;
+        }
+        let b = piece_box(piece);
+        let (x0, y0, x1, y1) = self.cell_range(&b);
+        // Cells visited in order; a triangle in several cells is counted once (by its first cell
+        // within the range).
+        let mut total = 0.0;
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let c = y * self.nx + x;
+                for &i in &self.items[self.offsets[c] as usize..self.offsets[c + 1] as usize] {
+                    let (t, v, tb) = &self.triangles[i as usize];
+                    if !boxes_meet(&b, tb) || allowed.binary_search(t).is_ok() {
+                        continue;
+                    }
+                    let (cx0, cy0, _, _) = self.cell_range(tb);
+                    if cx0.max(x0) != x || cy0.max(y0) != y {
+                        continue; // Counted in an earlier cell of this range.
+                    }
+                    total += piece.length_inside_triangle(v[0], v[1], v[2]);
+                }
+            }
+        }
+        total
+    }
+
+    /// Length (m) of `piece` outside the region. Exact.
+    pub fn outside_region_length(&self, piece: &Piece) -> f64 {
+        self.region.outside_length(piece)
+    }
+}
+
+/// The airspace of one route: the region, less the no-fly triangles not in `allowed` (the
+/// triangles holding its start or its target, sorted).
+#[derive(Clone, Copy, Debug)]
+pub struct RouteAirspace<'a> {
+    /// The decision's no-fly triangles.
+    pub index: &'a NoFlyIndex,
+    /// Triangles the route may cross although they are no-fly (sorted).
+    pub allowed: &'a [usize],
+}
+
+impl Airspace for RouteAirspace<'_> {
+    fn keep_out_length(&self, pieces: &[Piece]) -> f64 {
+        pieces
+            .iter()
+            .map(|p| self.index.outside_region_length(p) + self.index.no_fly_length(p, self.allowed))
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::Pose;
+    use crate::scenario::Threat;
+    use crate::trajectory::Construction;
+    use crate::trajectory::DubinsWord;
+
+    /// The index gives the same no-fly length as summing every no-fly triangle.
+    #[test]
+    fn index_matches_all_triangles() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let region = Region { min: Vec2::new(0.0, 0.0), max: Vec2::new(5000.0, 4000.0) };
+        let threats: Vec<Threat> = (0..200)
+            .map(|_| Threat { position: Vec2::new(rng.random_range(1.0..4999.0), rng.random_range(1.0..3999.0)), strength: 1.0 })
+            .collect();
+        let tri = Triangulation::new(&region, &threats).unwrap();
+        let no_fly: Vec<bool> = (0..tri.num_triangles()).map(|_| rng.random_bool(0.3)).collect();
+        let index = NoFlyIndex::new(&tri, &no_fly, &region);
+        for _ in 0..300 {
+            let start = Pose::new(Vec2::new(rng.random_range(-500.0..5500.0), rng.random_range(-500.0..4500.0)), rng.random_range(-3.0..3.0));
+            let curvature = if rng.random_bool(0.3) { 0.0 } else { rng.random_range(-0.01..0.01) };
+            let p = Piece::new(start, rng.random_range(0.0..3000.0), curvature, Construction::Dubins(DubinsWord::Lsl));
+            let allowed: Vec<usize> = (0..tri.num_triangles()).filter(|_| rng.random_bool(0.05)).collect();
+            let brute: f64 = (0..tri.num_triangles())
+                .filter(|&t| no_fly[t] && allowed.binary_search(&t).is_err())
+                .map(|t| {
+                    let [a, b, c] = tri.triangle_positions(t);
+                    p.length_inside_triangle(a, b, c)
+                })
+                .sum();
+            let fast = index.no_fly_length(&p, &allowed);
+            assert!((brute - fast).abs() <= 1e-6 * (1.0 + brute), "{brute} vs {fast}");
+        }
+    }
+}
