@@ -136,6 +136,7 @@ impl NoFlyIndex {
         }
         let b = piece_box(piece);
         let (x0, y0, x1, y1) = self.cell_range(&b);
+        let shape = Shape::of(piece);
         // Cells visited in order; a triangle in several cells is counted once (by its first cell
         // within the range).
         let mut total = 0.0;
@@ -151,6 +152,9 @@ impl NoFlyIndex {
                     if cx0.max(x0) != x || cy0.max(y0) != y {
                         continue; // Counted in an earlier cell of this range.
                     }
+                    if !may_meet(&shape, v) {
+                        continue;
+                    }
                     total += piece.length_inside_triangle(v[0], v[1], v[2]);
                 }
             }
@@ -162,6 +166,77 @@ impl NoFlyIndex {
     pub fn outside_region_length(&self, piece: &Piece) -> f64 {
         self.region.outside_length(piece)
     }
+}
+
+/// A piece's line (its two ends) or circle (centre and radius), for [`may_meet`].
+enum Shape {
+    Line(Vec2, Vec2),
+    Circle(Vec2, f64),
+}
+
+impl Shape {
+    fn of(p: &Piece) -> Shape {
+        match p.center() {
+            Some(c) => Shape::Circle(c, p.radius()),
+            None => Shape::Line(p.start, p.end().position),
+        }
+    }
+}
+
+/// Relative margin of the circle-versus-triangle rejection in [`may_meet`].
+const MEET_MARGIN: f64 = 1e-9;
+
+/// A conservative test, without trigonometry: false only if `piece` certainly does not meet the
+/// triangle `v` (then its length inside is 0). A line is separated from the triangle by the
+/// line's own axis or one of the triangle's edges (exact orientation predicates); an arc's circle
+/// misses the triangle when the triangle lies wholly inside it or wholly beyond its radius.
+fn may_meet(shape: &Shape, v: &[Vec2; 3]) -> bool {
+    use crate::geom::orient;
+    if let Shape::Line(a, b) = *shape {
+        if a == b {
+            return true;
+        }
+        let o = [orient(a, b, v[0]), orient(a, b, v[1]), orient(a, b, v[2])];
+        if o.iter().all(|&x| x > 0.0) || o.iter().all(|&x| x < 0.0) {
+            return false;
+        }
+        // Counter-clockwise or not, a separating triangle edge has the segment strictly on the
+        // side away from the third vertex.
+        for i in 0..3 {
+            let (p, q, r) = (v[i], v[(i + 1) % 3], v[(i + 2) % 3]);
+            let side = orient(p, q, r);
+            if side == 0.0 {
+                continue;
+            }
+            if orient(p, q, a) * side < 0.0 && orient(p, q, b) * side < 0.0 {
+                return false;
+            }
+        }
+        return true;
+    }
+    let Shape::Circle(c, r) = *shape else { return true };
+    let far = v.iter().map(|p| p.dist(c)).fold(0.0, f64::max);
+    if far < r * (1.0 - MEET_MARGIN) {
+        return false; // The triangle lies inside the circle.
+    }
+    near_distance(c, v) <= r * (1.0 + MEET_MARGIN)
+}
+
+/// Distance (m) from `p` to the triangle `v` (0 inside).
+fn near_distance(p: Vec2, v: &[Vec2; 3]) -> f64 {
+    use crate::geom::orient;
+    let s = [orient(v[0], v[1], p), orient(v[1], v[2], p), orient(v[2], v[0], p)];
+    if s.iter().all(|&x| x >= 0.0) || s.iter().all(|&x| x <= 0.0) {
+        return 0.0;
+    }
+    (0..3)
+        .map(|i| {
+            let (a, b) = (v[i], v[(i + 1) % 3]);
+            let e = b - a;
+            let t = if e.norm2() > 0.0 { ((p - a).dot(e) / e.norm2()).clamp(0.0, 1.0) } else { 0.0 };
+            p.dist(a + e * t)
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// The airspace of one route: the region, less the no-fly triangles not in `allowed` (the

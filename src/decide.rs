@@ -256,6 +256,68 @@ pub enum DecideError {
     /// The triangulation refused a position.
     #[error(transparent)]
     Triangulation(#[from] TriangulationError),
+    /// A route's trajectory failed its check (SPEC §5.3): an internal error, never an output.
+    #[error("internal: the trajectory of UAV {uav} fails its check: {error}")]
+    Trajectory {
+        /// The UAV's id.
+        uav: String,
+        /// What the check found.
+        error: trajectory::TrajectoryError,
+    },
+}
+
+impl DecideError {
+    /// Whether the error lies in the input (a refusal) rather than in the planner.
+    pub fn is_input(&self) -> bool {
+        !matches!(self, DecideError::Trajectory { .. })
+    }
+}
+
+/// The checks of SPEC §5.3 on one route flown from `pose`: the trajectory starts at the pose,
+/// joins, never turns tighter than `r_min`, passes every recorded waypoint in order and ends at
+/// the target. Run on every route of every decision, in release builds too.
+pub fn check_route(scenario: &Scenario, pose: Pose, route: &Route) -> Result<(), DecideError> {
+    let r_min = scenario.uavs[route.uav].min_turn_radius;
+    let goal = scenario.targets[route.target].position;
+    route
+        .trajectory
+        .check(r_min, pose, goal)
+        .and_then(|()| route.trajectory.check_waypoints(&route.waypoints))
+        .map_err(|error| DecideError::Trajectory { uav: scenario.uavs[route.uav].id.clone(), error })
+}
+
+/// Keep-out lengths below this (m) are not reported.
+pub const KEEP_OUT_NOTE: f64 = 1e-6;
+
+/// Notes on routes a user must know about (plan.json and sim.json `notes`, CLI warnings): keep-out
+/// lengths (SPEC §5.1: the planner found no trajectory that stays inside the region and out of
+/// foreign no-fly triangles) and UAVs that start on their target. `t`: the decision's time.
+pub fn route_notes(scenario: &Scenario, routes: &[Route], t: Option<f64>) -> Vec<String> {
+    let when = t.map(|t| format!(" (decision at t = {t:.1} s)")).unwrap_or_default();
+    let mut out = Vec::new();
+    for r in routes {
+        let id = &scenario.uavs[r.uav].id;
+        let k = &r.keep_out;
+        if k.no_fly_length > KEEP_OUT_NOTE {
+            out.push(format!(
+                "{id}: {:.1} m of its trajectory to {} lie inside no-fly triangles that hold neither its start nor its target{when}",
+                k.no_fly_length, scenario.targets[r.target].id
+            ));
+        }
+        if k.outside_region_length > KEEP_OUT_NOTE {
+            out.push(format!(
+                "{id}: {:.1} m of its trajectory to {} lie outside the region{when}",
+                k.outside_region_length, scenario.targets[r.target].id
+            ));
+        }
+        if r.trajectory.pieces().is_empty() {
+            out.push(format!(
+                "{id} starts on its target {}: its trajectory is empty and its quality counts no segment{when}",
+                scenario.targets[r.target].id
+            ));
+        }
+    }
+    out
 }
 
 /// The t = 0 plan of a scenario (SPEC §7): the decision for all UAVs among all targets, and the
@@ -461,6 +523,11 @@ impl Planner {
         });
         self.timings.figures = t_figures.elapsed().as_secs_f64();
         let planned: Vec<Option<Route>> = planned.into_iter().map(|p| p.map(|(r, _, _)| r)).collect();
+        for (agent, r) in agents.iter().zip(&planned) {
+            if let Some(r) = r {
+                check_route(scenario, agent.pose, r)?;
+            }
+        }
 
         let mut routes = Vec::with_capacity(agents.len());
         let mut unrouted = Vec::new();

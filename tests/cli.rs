@@ -172,3 +172,32 @@ fn bad_input_exits_2_and_writes_nothing() {
     let out = uavcoop().args(["plan", "/nonexistent/scenario.toml"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// Issue 14's case: in paper mode, `generate --seed 5 --popups 3` makes U1 and U2 fly through a
+/// no-fly triangle that holds neither their start nor their target. The CLI warns, naming the
+/// UAV and the length, and plan.json lists it in `notes`; corridor mode (the default) avoids it.
+#[test]
+fn keep_out_lengths_are_warned_and_noted() {
+    let d = tempfile::tempdir().unwrap();
+    let generated = d.path().join("g5.toml");
+    uavcoop().args(["generate", "--seed", "5", "--popups", "3", "--out"]).arg(&generated).assert().success();
+    let text = std::fs::read_to_string(&generated).unwrap();
+    let paper = d.path().join("g5-paper.toml");
+    std::fs::write(&paper, text.replace("trajectory = \"corridor\"", "trajectory = \"paper\"")).unwrap();
+    let out = d.path().join("paper");
+    let run = uavcoop().arg("plan").arg(&paper).arg("--out").arg(&out).assert().success();
+    let stderr = String::from_utf8(run.get_output().stderr.clone()).unwrap();
+    assert!(stderr.contains("warning: U1: ") && stderr.contains("no-fly"), "{stderr}");
+    let plan = read_json(&out.join("plan.json"));
+    let notes: Vec<&str> = plan["notes"].as_array().unwrap().iter().filter_map(Value::as_str).collect();
+    assert!(notes.iter().any(|n| n.starts_with("U1: ") && n.contains("no-fly")), "{notes:?}");
+    let out = d.path().join("corridor");
+    let run = uavcoop().arg("plan").arg(&generated).arg("--out").arg(&out).assert().success();
+    let stderr = String::from_utf8(run.get_output().stderr.clone()).unwrap();
+    assert!(!stderr.contains("warning"), "{stderr}");
+    let plan = read_json(&out.join("plan.json"));
+    for r in plan["routes"].as_array().unwrap() {
+        assert_eq!(r["keep_out"]["no_fly_length"].as_f64(), Some(0.0), "{}", r["uav"]);
+        assert_eq!(r["keep_out"]["outside_region_length"].as_f64(), Some(0.0), "{}", r["uav"]);
+    }
+}

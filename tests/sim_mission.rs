@@ -210,3 +210,118 @@ fn a_timed_popup_is_known_at_its_time_and_the_time_limit_ends_the_mission() {
     assert_eq!(tr.last().unwrap().t, 100.0);
     let _ = Vec2::ZERO;
 }
+
+/// Every decision of a mission routes every flying UAV, and no strike hits a destroyed target.
+fn every_uav_routed_no_wasted_strike(r: &SimResult) {
+    for e in &r.events {
+        match &e.kind {
+            EventKind::Replan(rec) | EventKind::Reassign { record: rec, .. } => {
+                assert!(rec.unrouted.is_empty(), "t = {}: unrouted {:?}", e.t, rec.unrouted);
+                assert_eq!(rec.routes.len(), rec.uavs.len(), "t = {}", e.t);
+                assert!(rec.compute_s >= 0.0 && rec.report_s >= 0.0);
+            }
+            EventKind::Strike { effective, uav, .. } => assert!(*effective, "t = {}: UAV {uav} struck a destroyed target", e.t),
+            _ => {}
+        }
+    }
+}
+
+/// SPEC §5.1 is the default: on the paper mission every flying UAV is routed at every replan and
+/// reassignment, no strike hits a destroyed target, all four targets fall, and no trajectory
+/// leaves the region (as they did in paper mode).
+#[test]
+fn paper_mission_in_corridor_mode_wastes_no_uav() {
+    for s in [paper(), paper_on_route()] {
+        assert_eq!(s.planner.trajectory, uavcoop::scenario::TrajectoryMode::Corridor);
+        let r = simulate(&s, &SimOptions::default()).unwrap();
+        assert_eq!(r.summary.status, EndStatus::Completed, "{:?}", r.summary);
+        assert_eq!(destroyed_count(&r), 4);
+        assert!(r.events.iter().any(|e| matches!(e.kind, EventKind::Replan(_))));
+        every_uav_routed_no_wasted_strike(&r);
+        check_tracks(&r);
+        check_replans(&r);
+        let routes = r.initial.decision.routes.iter().chain(r.events.iter().flat_map(|e| match &e.kind {
+            EventKind::Replan(rec) | EventKind::Reassign { record: rec, .. } => rec.routes.as_slice(),
+            _ => &[],
+        }));
+        for route in routes {
+            assert!(route.keep_out.outside_region_length <= 1e-9, "{}: {} m outside", route.uav, route.keep_out.outside_region_length);
+            assert!(route.keep_out.no_fly_length <= 1e-9);
+        }
+    }
+}
+
+/// The paper's literal mode is kept: the same mission runs to the end with the old constructions.
+#[test]
+fn paper_mode_is_kept() {
+    let mut s = paper();
+    s.planner.trajectory = uavcoop::scenario::TrajectoryMode::Paper;
+    let r = simulate(&s, &SimOptions::default()).unwrap();
+    check_tracks(&r);
+    let constructions: Vec<String> =
+        r.initial.decision.routes.iter().flat_map(|x| x.trajectory.pieces().iter().map(|p| p.construction.to_string())).collect();
+    assert!(constructions.iter().any(|c| c.starts_with("eq")), "{constructions:?}");
+    for route in &r.initial.decision.routes {
+        for w in &route.waypoints {
+            assert_eq!(w.position, w.midpoint, "paper mode crosses at the midpoint");
+        }
+    }
+}
+
+/// SPEC §6, holding: U1 and U2 share TA1; at t = 1 s a ring of pop-ups closes around U1 (every
+/// edge near it is then too short to be eligible, so it has no route); U2 destroys TA1 at once.
+/// U1 must then loiter (circle at r_min from its pose), never flying on to strike the destroyed
+/// target.
+#[test]
+fn a_uav_without_a_route_loiters_instead_of_striking_a_destroyed_target() {
+    let mut text = String::from(
+        "[region]\nmin = [0.0, 0.0]\nmax = [4000.0, 3000.0]\n[planner]\nsafe_distance = 150.0\n[simulation]\ntime_limit = 200.0\n\
+         [[uav]]\nid = \"U1\"\nposition = [1000.0, 1500.0]\nspeed = 30.0\nmin_turn_radius = 100.0\n\
+         [[uav]]\nid = \"U2\"\nposition = [2900.0, 1500.0]\nspeed = 30.0\nmin_turn_radius = 100.0\n\
+         [[target]]\nid = \"TA1\"\nposition = [3000.0, 1500.0]\n[[target]]\nid = \"TA2\"\nposition = [3800.0, 300.0]\n",
+    );
+    text.push_str("[[popup]]\nposition = [1150.000, 1500.000]\ntime = 1.0\n
+[[popup]]\nposition = [1127.082, 1570.534]\ntime = 1.0\n
+[[popup]]\nposition = [1067.082, 1614.127]\ntime = 1.0\n
+[[popup]]\nposition = [992.918, 1614.127]\ntime = 1.0\n
+[[popup]]\nposition = [932.918, 1570.534]\ntime = 1.0\n
+[[popup]]\nposition = [910.000, 1500.000]\ntime = 1.0\n
+[[popup]]\nposition = [932.918, 1429.466]\ntime = 1.0\n
+[[popup]]\nposition = [992.918, 1385.873]\ntime = 1.0\n
+[[popup]]\nposition = [1067.082, 1385.873]\ntime = 1.0\n
+[[popup]]\nposition = [1127.082, 1429.466]\ntime = 1.0\n");
+    let s = uavcoop::scenario::load_str(&text, uavcoop::scenario::Format::Toml).unwrap();
+    let r = simulate(&s, &SimOptions::default()).unwrap();
+    check_tracks(&r);
+    assert_eq!(r.initial.decision.routes.iter().map(|x| x.target).collect::<Vec<_>>(), vec![0, 0]);
+    let loiter = r.events.iter().find_map(|e| match e.kind {
+        EventKind::Loiter { uav, target } => Some((e.t, uav, target)),
+        _ => None,
+    });
+    let (t, uav, target) = loiter.expect("U1 loiters");
+    assert_eq!((uav, target), (0, 0));
+    for e in &r.events {
+        if let EventKind::Strike { uav, effective, .. } = e.kind {
+            assert!(effective && uav == 1, "only U2 strikes, and effectively");
+        }
+    }
+    let start = r.tracks[0].iter().find(|x| x.t >= t).unwrap().pose.position;
+    let r_min = s.uavs[0].min_turn_radius;
+    assert!(r.tracks[0].iter().filter(|x| x.t >= t).all(|x| x.pose.position.dist(start) <= 2.0 * r_min + 1e-6));
+    assert_eq!(r.summary.fate[0], uavcoop::sim::UavFate::Loitering);
+    assert_eq!(r.summary.status, EndStatus::TimeLimit);
+}
+
+/// A replan from a pose outside the region connects to the boundary edges it faces (SPEC §3).
+#[test]
+fn a_start_outside_the_region_is_routed() {
+    let s = paper();
+    let mut planner = Planner::for_scenario(&s).unwrap();
+    let agents = vec![Agent { uav: 0, pose: uavcoop::geom::Pose::new(Vec2::new(500.0, 6150.0), 0.0) }];
+    let d = planner.decide(&s, &agents, &[0, 1], Targeting::Assign(uavcoop::assignment::Solver::Exact)).unwrap();
+    assert!(d.unrouted.is_empty(), "{:?}", d.unrouted);
+    let r = &d.routes[0];
+    r.trajectory.check(s.uavs[0].min_turn_radius, agents[0].pose, s.targets[r.target].position).unwrap();
+    // Only the way in lies outside.
+    assert!(r.keep_out.outside_region_length > 0.0 && r.keep_out.outside_region_length < 1000.0, "{}", r.keep_out.outside_region_length);
+}

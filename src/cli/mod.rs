@@ -1,6 +1,7 @@
 //! Command-line interface: raw flags → validated settings → library calls → files.
 
 mod bench;
+mod quality;
 mod progress;
 mod table;
 
@@ -128,6 +129,16 @@ enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// Trajectory quality of both modes (corridor, paper) on the paper mission and generated
+    /// scenarios: ratio to the pulled polyline, loops, length outside the region.
+    Quality {
+        /// Generated scenarios besides the paper mission.
+        #[arg(long, default_value_t = 21)]
+        scenarios: usize,
+        /// UAVs per generated scenario.
+        #[arg(long, default_value_t = 10)]
+        uavs: usize,
+    },
     /// One pop-up event with every UAV in flight: incremental replanning against planning the
     /// same state from scratch. --sweep: the growth with threats and UAVs.
     Sim {
@@ -197,6 +208,28 @@ pub fn main() -> i32 {
     }
 }
 
+/// A decision's failure: a refusal of the input (exit 2) or an internal error (exit 1).
+fn decide_failure(e: uavcoop::decide::DecideError) -> Failure {
+    if e.is_input() { Failure::Input(e.into()) } else { Failure::Internal(e.into()) }
+}
+
+/// A simulation's failure, as [`decide_failure`].
+fn sim_failure(e: uavcoop::sim::SimError) -> Failure {
+    match e {
+        uavcoop::sim::SimError::Decide(d) => decide_failure(d),
+        e => Failure::Input(e.into()),
+    }
+}
+
+/// Warnings on stderr (unless `--quiet`): what a user must know about the routes.
+fn warn(quiet: bool, notes: Vec<String>) {
+    if !quiet {
+        for n in notes {
+            eprintln!("warning: {n}");
+        }
+    }
+}
+
 fn run(cli: &Cli) -> Result<(), Failure> {
     let progress = Progress::new(cli.quiet);
     let figures = FigureOptions { heat_map: cli.heat_map, ..FigureOptions::default() };
@@ -205,9 +238,10 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             let s = load(scenario.as_deref())?;
             let solver = Solver::from(*solver);
             progress.stage("planning");
-            let plan = plan_mission(&s, solver).map_err(|e| Failure::Input(e.into()))?;
+            let plan = plan_mission(&s, solver).map_err(decide_failure)?;
             progress.stage("simulating");
-            let sim = simulate(&s, &SimOptions { solver, ..SimOptions::default() }).map_err(|e| Failure::Input(e.into()))?;
+            let sim = simulate(&s, &SimOptions { solver, ..SimOptions::default() }).map_err(sim_failure)?;
+            warn(cli.quiet, sim.notes());
             progress.stage("rendering");
             let mut files = plan_files(&plan, &figures);
             files.extend(sim_files(&sim, &figures));
@@ -225,7 +259,8 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             let s = load(scenario.as_deref())?;
             let solver = Solver::from(*solver);
             progress.stage("planning");
-            let plan = plan_mission(&s, solver).map_err(|e| Failure::Input(e.into()))?;
+            let plan = plan_mission(&s, solver).map_err(decide_failure)?;
+            warn(cli.quiet, uavcoop::decide::route_notes(&s, &plan.decision.routes, None));
             progress.stage("rendering");
             let files = plan_files(&plan, &figures);
             progress.stage("writing");
@@ -262,7 +297,8 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             let s = load(scenario.as_deref())?;
             let solver = Solver::from(*solver);
             progress.stage("simulating");
-            let sim = simulate(&s, &SimOptions { solver, ..SimOptions::default() }).map_err(|e| Failure::Input(e.into()))?;
+            let sim = simulate(&s, &SimOptions { solver, ..SimOptions::default() }).map_err(sim_failure)?;
+            warn(cli.quiet, sim.notes());
             progress.stage("rendering");
             let files = sim_files(&sim, &figures);
             progress.stage("writing");
@@ -303,6 +339,9 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                     None => load(None)?,
                 };
                 bench::trajectory(&s).map_err(Failure::Internal)
+            }
+            BenchCommand::Quality { scenarios, uavs } => {
+                quality::quality(&load(None)?, scenarios, uavs).map_err(Failure::Internal)
             }
             BenchCommand::Sim { threats, uavs, seed, sweep } => {
                 let cases: Vec<(usize, usize)> = if sweep {

@@ -275,7 +275,11 @@ impl<'a> PlanDoc<'a> {
         let g = &d.paths.graph;
         PlanDoc {
             scenario: &p.scenario,
-            notes: scenario_notes(&p.scenario),
+            notes: {
+                let mut n = scenario_notes(&p.scenario);
+                n.extend(crate::decide::route_notes(&p.scenario, &d.routes, None));
+                n
+            },
             triangulation: TriangulationDoc::new(tri, g),
             graph: GraphDoc::new(tri, g),
             costs: CostsDoc::new(&d.paths.costs),

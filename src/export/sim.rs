@@ -217,5 +217,6 @@ pub fn sim_json(r: &SimResult) -> Vec<u8> {
     };
     let mut notes = scenario_notes(s);
     notes.extend(SIM_NOTES.iter().map(|n| n.to_string()));
+    notes.extend(r.notes());
     to_bytes(&SimDoc { scenario: s, notes, plan, events, tracks, summary })
 }

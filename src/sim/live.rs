@@ -658,6 +658,11 @@ impl LiveGraph {
         Some(Repair { rebuilt: false, fresh: fresh.len(), repaired, scale: c })
     }
 
+    /// The current no-fly flags, one per triangle of the triangulation last updated.
+    pub fn no_fly(&self) -> &[bool] {
+        &self.tri_no_fly
+    }
+
     /// Eligible region-boundary edges whose outer side holds `p` (a start outside the region,
     /// SPEC §3), appended to `near`.
     fn boundary_of(&self, tri: &Triangulation, p: Vec2, near: &mut Vec<usize>) {

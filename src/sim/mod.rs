@@ -277,6 +277,36 @@ pub struct SimResult {
     pub tracks: Vec<Vec<TrackSample>>,
     /// Summary.
     pub summary: Summary,
+    /// The planning state at the end: the triangulation and field with every detected pop-up
+    /// inserted (what Fig. 11 draws).
+    pub final_planner: Planner,
+    /// The no-fly flags of `final_planner`'s triangles (SPEC §3).
+    pub final_no_fly: Vec<bool>,
+}
+
+impl SimResult {
+    /// Notes on the mission a user must know about: keep-out lengths and empty trajectories of
+    /// every decision ([`crate::decide::route_notes`]), and UAVs whose exposure is infinite (a
+    /// UAV that flies over a threat's position: `J = s/d⁴` is infinite there; sim.json writes it
+    /// as null).
+    pub fn notes(&self) -> Vec<String> {
+        let s = &self.scenario;
+        let mut out = crate::decide::route_notes(s, &self.initial.decision.routes, Some(0.0));
+        for e in &self.events {
+            if let EventKind::Replan(rec) | EventKind::Reassign { record: rec, .. } = &e.kind {
+                out.extend(crate::decide::route_notes(s, &rec.routes, Some(e.t)));
+            }
+        }
+        for (i, x) in self.summary.exposure.iter().enumerate() {
+            if !x.is_finite() {
+                out.push(format!(
+                    "{}: exposure is infinite (its track passes through a threat's position, where J = s/d^4 is unbounded); written null",
+                    s.uavs[i].id
+                ));
+            }
+        }
+        out
+    }
 }
 
 /// Current flight of a UAV: its trajectory from `t0`.
@@ -543,7 +573,19 @@ impl<'a> Sim<'a> {
             status,
             end_time: t,
         };
-        Ok(SimResult { scenario: self.s.clone(), initial: self.initial, events: self.events, tracks: self.tracks, summary })
+        let final_no_fly = match &self.live {
+            Some(live) => live.no_fly().to_vec(),
+            None => crate::graph::Graph::build(&self.planner.triangulation, &self.planner.field, &self.planner.params, &[], &[]).no_fly,
+        };
+        Ok(SimResult {
+            scenario: self.s.clone(),
+            initial: self.initial,
+            events: self.events,
+            tracks: self.tracks,
+            summary,
+            final_planner: self.planner,
+            final_no_fly,
+        })
     }
 
     fn process(&mut self, cands: Vec<Cand>) -> Result<(), SimError> {
@@ -638,6 +680,10 @@ impl<'a> Sim<'a> {
             }
         };
         let compute_s = (clock.elapsed().as_secs_f64() - report_s).max(0.0);
+        for r in &routes {
+            let a = agents.iter().find(|a| a.uav == r.uav).expect("a route's UAV is an agent");
+            crate::decide::check_route(self.s, a.pose, r)?;
+        }
         let record = DecisionRecord {
             threats: self.planner.field.threats().to_vec(),
             targets,

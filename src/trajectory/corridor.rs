@@ -310,6 +310,9 @@ const HEADING_OFFSETS: [f64; 7] = [0.0, 0.35, -0.35, 0.8, -0.8, 1.35, -1.35];
 const POINT_FRACTIONS: [f64; 2] = [0.3, 0.65];
 /// Coordinate-descent rounds of the refinement, each with half the previous steps.
 const REFINE_ROUNDS: usize = 5;
+/// A pin whose two legs are longer than their chords by more than this fraction is refined even
+/// far from a repaired stage.
+const REFINE_EXCESS: f64 = 0.01;
 /// First steps of the refinement: window fraction and heading (rad).
 const REFINE_STEP: (f64, f64) = (0.08, 0.2);
 
@@ -376,10 +379,27 @@ impl Builder<'_> {
     /// The leg from `a` to `b`, if it crosses the windows of portals `skipped` (in order); with
     /// `crossings`, the arc lengths of those crossings along the leg are written there.
     fn leg(&self, a: Pose, b: End, skipped: std::ops::Range<usize>, crossings: Option<&mut Vec<f64>>) -> Option<Leg> {
+        self.leg_within(a, b, skipped, crossings, Cost::ZERO, Cost::INF)
+    }
+
+    /// [`Builder::leg`], `None` also when `base` plus the leg cannot be less than `bound` (decided
+    /// on the length alone before the costlier crossing and keep-out tests: keep-out only adds).
+    fn leg_within(
+        &self,
+        a: Pose,
+        b: End,
+        skipped: std::ops::Range<usize>,
+        crossings: Option<&mut Vec<f64>>,
+        base: Cost,
+        bound: Cost,
+    ) -> Option<Leg> {
         let seg = match b {
             End::Pose(p) => dubins_shortest(a, p, self.r_min),
             End::Target => dubins_to_point(a, self.target, self.r_min),
         };
+        if !(Cost { keep_out: base.keep_out, length: base.length + seg.length() }).less(bound) {
+            return None;
+        }
         let mut out = crossings;
         if let Some(o) = out.as_deref_mut() {
             o.clear();
@@ -643,7 +663,7 @@ pub fn corridor_route(start: Pose, portals: &[Portal], target: Vec2, r_min: f64,
                         None => (End::Target, first_window(from)..k),
                     };
                     // Between cold stages only the nominal states exist.
-                    let Some(leg) = b.leg(pa, bend, range, None) else { continue };
+                    let Some(leg) = b.leg_within(pa, bend, range, None, c0, best[to][bj].0) else { continue };
                     let c = c0.add(leg.cost);
                     if c.less(best[to][bj].0) {
                         best[to][bj] = (c, from, a);
@@ -704,7 +724,7 @@ pub fn corridor_route(start: Pose, portals: &[Portal], target: Vec2, r_min: f64,
 
     // Refinement: coordinate descent on the pins' window position and heading.
     let pin_pose = |p: &(usize, f64, f64)| Pose::new(at_param(p.0, p.1), p.2);
-    let leg_cost = |pins: &[(usize, f64, f64)], i: usize| -> Option<Cost> {
+    let leg_cost = |pins: &[(usize, f64, f64)], i: usize, base: Cost, bound: Cost| -> Option<Cost> {
         // Leg i: from pin i − 1 (or the start) to pin i (or the target).
         let a = if i == 0 { start } else { pin_pose(&pins[i - 1]) };
         let lo = if i == 0 { 0 } else { pins[i - 1].0 + 1 };
@@ -712,25 +732,26 @@ pub fn corridor_route(start: Pose, portals: &[Portal], target: Vec2, r_min: f64,
             Some(p) => (End::Pose(pin_pose(p)), p.0),
             None => (End::Target, k),
         };
-        b.leg(a, bend, lo..hi, None).map(|l| l.cost)
+        b.leg_within(a, bend, lo..hi, None, base, bound).map(|l| l.cost)
     };
+    let mut legs: Vec<Option<Cost>> = (0..=pins.len()).map(|i| leg_cost(&pins, i, Cost::ZERO, Cost::INF)).collect();
     let mut step = REFINE_STEP;
     for _ in 0..REFINE_ROUNDS {
         for i in 0..pins.len() {
-            let base = match (leg_cost(&pins, i), leg_cost(&pins, i + 1)) {
-                (Some(x), Some(y)) => x.add(y),
-                _ => continue,
-            };
+            let (Some(x), Some(y)) = (legs[i], legs[i + 1]) else { continue };
+            let mut cur = x.add(y);
             let chord = {
                 let a = if i == 0 { start.position } else { pin_pose(&pins[i - 1]).position };
                 let c = pins.get(i + 1).map_or(target, |p| pin_pose(p).position);
                 let m = pin_pose(&pins[i]).position;
                 a.dist(m) + m.dist(c)
             };
-            if base.keep_out <= KEEP_OUT_EPS && base.length <= chord * (1.0 + 1e-4) {
-                continue; // Nothing to gain here.
+            // Only where a leg is hot, keeps out, or costs more than REFINE_EXCESS over its chords:
+            // a gentle corner's nominal pose is all but optimal already.
+            let near_hot = hot[pins[i].0] || (i > 0 && hot[pins[i - 1].0]) || pins.get(i + 1).is_some_and(|p| hot[p.0]);
+            if cur.keep_out <= KEEP_OUT_EPS && !near_hot && cur.length <= chord * (1.0 + REFINE_EXCESS) {
+                continue;
             }
-            let mut cur = base;
             for (dt, dh) in [(step.0, 0.0), (-step.0, 0.0), (0.0, step.1), (0.0, -step.1)] {
                 let old = pins[i];
                 let cand = (old.0, (old.1 + dt).clamp(0.0, 1.0), wrap_angle(old.2 + dh));
@@ -738,13 +759,16 @@ pub fn corridor_route(start: Pose, portals: &[Portal], target: Vec2, r_min: f64,
                     continue;
                 }
                 pins[i] = cand;
-                let c = match (leg_cost(&pins, i), leg_cost(&pins, i + 1)) {
-                    (Some(x), Some(y)) => Some(x.add(y)),
-                    _ => None,
-                };
-                match c {
-                    Some(c) if c.less(cur) => cur = c,
-                    _ => pins[i] = old,
+                let better = leg_cost(&pins, i, Cost::ZERO, cur)
+                    .and_then(|nx| leg_cost(&pins, i + 1, nx, cur).map(|ny| (nx, ny)))
+                    .filter(|(nx, ny)| nx.add(*ny).less(cur));
+                match better {
+                    Some((nx, ny)) => {
+                        legs[i] = Some(nx);
+                        legs[i + 1] = Some(ny);
+                        cur = nx.add(ny);
+                    }
+                    None => pins[i] = old,
                 }
             }
         }

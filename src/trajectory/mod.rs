@@ -729,6 +729,26 @@ impl Trajectory {
         }
     }
 
+    /// Number of full loops: maximal runs of pieces that never turn the other way (lines
+    /// included) whose total turn exceeds `2π`, counted once per `2π` beyond the first.
+    pub fn full_loops(&self) -> usize {
+        let mut loops = 0;
+        let (mut sign, mut turn) = (0.0f64, 0.0f64);
+        let close = |turn: f64| (turn / std::f64::consts::TAU).floor() as usize;
+        for p in &self.pieces {
+            let k = p.curvature;
+            if k != 0.0 && p.length > 0.0 {
+                if sign != 0.0 && k.signum() != sign {
+                    loops += close(turn);
+                    turn = 0.0;
+                }
+                sign = k.signum();
+                turn += (k * p.length).abs();
+            }
+        }
+        loops + close(turn)
+    }
+
     /// Total length (m) of the trajectory inside the triangle `a, b, c` (exact, see
     /// [`Piece::length_inside_triangle`]).
     pub fn length_inside_triangle(&self, a: Vec2, b: Vec2, c: Vec2) -> f64 {

@@ -6,7 +6,7 @@ use super::{FigureOptions, MAX_GRAPH_EDGES, MAX_MIDPOINTS, TRACK_STEP_PX};
 use crate::decide::{MissionPlan, Route};
 use crate::geom::{Pose, Vec2};
 use crate::graph::Graph;
-use crate::scenario::{Region, Scenario};
+use crate::scenario::{Region, Scenario, TrajectoryMode};
 use crate::sim::{EventKind, SimResult};
 use crate::triangulation::Triangulation;
 
@@ -267,7 +267,8 @@ pub fn fig10_trajectories(p: &MissionPlan, o: &FigureOptions) -> String {
     let tri = &p.planner.triangulation;
     let d = &p.decision;
     let trajs = d.routes.iter().map(|r| &r.trajectory);
-    let mut page = Page::fitting(s.region, trajs, o, "Fig. 10  Mission scenario: planned trajectories");
+    let title = format!("Fig. 10  Mission scenario: planned trajectories ({})", mode_caption(s));
+    let mut page = Page::fitting(s.region, trajs, o, &title);
     if o.heat_map {
         page.heat_map(&p.planner.field);
     }
@@ -323,36 +324,34 @@ fn track_path(page: &Page, pts: impl Iterator<Item = Vec2>) -> PathData {
 /// threats are detected, the pop-up threats (hollow, with the detecting sensor's range), the
 /// detection points A, B, … and the flown tracks (thin black).
 ///
-/// The triangulation drawn is the one the last replan used: a copy of the t = 0 planner with the
-/// detected pop-ups inserted in detection order, exactly as the simulation inserted them; its
-/// no-fly triangles come from the graph built over it with no starts or targets.
+/// The triangulation drawn is the simulation's final one (every detected pop-up inserted), with
+/// its no-fly triangles, as the simulation result carries them.
 ///
 /// An updated trajectory is drawn up to the next decision that changed that UAV's route; the
 /// last one to its end.
 pub fn fig11_replan(sim: &SimResult, o: &FigureOptions) -> String {
     let s = &sim.scenario;
-    let mut planner = sim.initial.planner.clone();
-    let mut detections: Vec<(usize, Option<Vec2>, Option<usize>)> = Vec::new();
-    for e in &sim.events {
-        if let EventKind::PopupDetected { popup, threat, by, by_position } = &e.kind {
-            // A failed insertion (it cannot fail for a validated scenario) only leaves the
-            // pop-up out of the drawing.
-            let _ = planner.insert_threat(*threat);
-            detections.push((*popup, *by_position, *by));
-        }
-    }
-    let graph = Graph::build(&planner.triangulation, &planner.field, &planner.params, &[], &[]);
+    let planner = &sim.final_planner;
+    let no_fly = &sim.final_no_fly;
+    let detections: Vec<(usize, Option<Vec2>, Option<usize>)> = sim
+        .events
+        .iter()
+        .filter_map(|e| match &e.kind {
+            EventKind::PopupDetected { popup, by, by_position, .. } => Some((*popup, *by_position, *by)),
+            _ => None,
+        })
+        .collect();
     let trajs = sim.initial.decision.routes.iter().chain(sim.events.iter().flat_map(|e| match &e.kind {
         EventKind::Replan(r) => r.routes.as_slice(),
         EventKind::Reassign { record, .. } => record.routes.as_slice(),
         _ => &[],
     }));
-    let mut page =
-        Page::fitting(s.region, trajs.map(|r| &r.trajectory), o, "Fig. 11  Updated trajectories after a pop-up threat is detected");
+    let title = format!("Fig. 11  Updated trajectories after a pop-up threat is detected ({})", mode_caption(s));
+    let mut page = Page::fitting(s.region, trajs.map(|r| &r.trajectory), o, &title);
     if o.heat_map {
         page.heat_map(&planner.field);
     }
-    page.no_fly(&planner.triangulation, &graph.no_fly);
+    page.no_fly(&planner.triangulation, no_fly);
     page.triangulation(&planner.triangulation);
     let known: Vec<Vec2> = s.threats.iter().map(|t| t.position).collect();
     page.threats(&known);
@@ -435,6 +434,14 @@ pub fn fig11_replan(sim: &SimResult, o: &FigureOptions) -> String {
         page.note("no pop-up threat was detected");
     }
     page.finish()
+}
+
+/// The trajectory mode for a caption.
+fn mode_caption(s: &Scenario) -> &'static str {
+    match s.planner.trajectory {
+        TrajectoryMode::Corridor => "corridor mode, SPEC 5.1",
+        TrajectoryMode::Paper => "paper mode, Eqs. 6-9",
+    }
 }
 
 /// `A`, `B`, … `Z`, `A2`, … for the n-th detection.
