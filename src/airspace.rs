@@ -131,10 +131,15 @@ impl NoFlyIndex {
     /// Length (m) of `piece` inside no-fly triangles other than those in `allowed` (sorted
     /// triangle indices). Exact.
     pub fn no_fly_length(&self, piece: &Piece, allowed: &[usize]) -> f64 {
+        self.no_fly_length_boxed(piece, &piece_box(piece), allowed)
+    }
+
+    /// [`NoFlyIndex::no_fly_length`] with the piece's box `b` ([`piece_box`]).
+    pub fn no_fly_length_boxed(&self, piece: &Piece, b: &[f64; 4], allowed: &[usize]) -> f64 {
         if self.triangles.is_empty() || piece.length == 0.0 {
             return 0.0;
         }
-        let b = piece_box(piece);
+        let b = *b;
         let (x0, y0, x1, y1) = self.cell_range(&b);
         let shape = Shape::of(piece);
         // Cells visited in order; a triangle in several cells is counted once (by its first cell
@@ -254,6 +259,13 @@ impl Airspace for RouteAirspace<'_> {
         pieces
             .iter()
             .map(|p| self.index.outside_region_length(p) + self.index.no_fly_length(p, self.allowed))
+            .sum()
+    }
+    fn keep_out_length_boxed(&self, pieces: &[Piece], boxes: &[[f64; 4]]) -> f64 {
+        pieces
+            .iter()
+            .zip(boxes)
+            .map(|(p, b)| self.index.region.outside_length_boxed(p, b) + self.index.no_fly_length_boxed(p, b, self.allowed))
             .sum()
     }
 }

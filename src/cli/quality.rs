@@ -69,6 +69,7 @@ pub fn quality(paper: &Scenario, n: usize, uavs: usize) -> anyhow::Result<()> {
     for mode in [TrajectoryMode::Corridor, TrajectoryMode::Paper] {
         let mut rs = Vec::new();
         let mut secs = 0.0;
+        let legs0 = uavcoop::trajectory::corridor::LEGS_EVALUATED.load(std::sync::atomic::Ordering::Relaxed);
         for s in &all {
             let mut s = s.clone();
             s.planner.trajectory = mode;
@@ -77,6 +78,7 @@ pub fn quality(paper: &Scenario, n: usize, uavs: usize) -> anyhow::Result<()> {
             rs.extend(rows(&s, &plan.decision.routes));
         }
         let n = rs.len();
+        let legs = uavcoop::trajectory::corridor::LEGS_EVALUATED.load(std::sync::atomic::Ordering::Relaxed) - legs0;
         let mut pulled: Vec<f64> = rs.iter().map(|r| r.pulled).collect();
         let mut poly: Vec<f64> = rs.iter().map(|r| r.polyline).collect();
         let mut loops: Vec<f64> = rs.iter().map(|r| r.loops as f64).collect();
@@ -84,7 +86,7 @@ pub fn quality(paper: &Scenario, n: usize, uavs: usize) -> anyhow::Result<()> {
         let looping = rs.iter().filter(|r| r.loops > 0).count();
         let leaving = rs.iter().filter(|r| r.outside > 1e-6).count();
         let no_fly = rs.iter().filter(|r| r.no_fly > 1e-6).count();
-        println!("\n{} mode: {n} routes, trajectories {:.1} ms in all", mode.as_str(), 1e3 * secs);
+        println!("\n{} mode: {n} routes, trajectories {:.1} ms in all, {legs} Dubins legs evaluated ({:.0} per route)", mode.as_str(), 1e3 * secs, legs as f64 / n as f64);
         println!("  {:<34} {:>9} {:>9} {:>9}", "", "median", "p95", "max");
         println!("  {:<34} {:>9.4} {:>9.4} {:>9.4}", "trajectory / pulled polyline", pct(&mut pulled, 0.5), pct(&mut pulled, 0.95), pct(&mut pulled, 1.0));
         println!("  {:<34} {:>9.4} {:>9.4} {:>9.4}", "trajectory / waypoint polyline", pct(&mut poly, 0.5), pct(&mut poly, 0.95), pct(&mut poly, 1.0));

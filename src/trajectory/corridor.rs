@@ -233,6 +233,12 @@ fn leg_window_point(a: Vec2, b: Vec2, w: [Vec2; 2]) -> Vec2 {
 pub trait Airspace: Sync {
     /// Keep-out length (m) of `pieces`: the part outside the permitted airspace.
     fn keep_out_length(&self, pieces: &[Piece]) -> f64;
+
+    /// [`Airspace::keep_out_length`] with each piece's [`piece_box`] already computed.
+    fn keep_out_length_boxed(&self, pieces: &[Piece], boxes: &[[f64; 4]]) -> f64 {
+        let _ = boxes;
+        self.keep_out_length(pieces)
+    }
 }
 
 /// Every point is permitted.
@@ -257,7 +263,11 @@ pub struct RectAirspace {
 impl RectAirspace {
     /// Length (m) of one piece outside the rectangle (exact).
     pub fn outside_length(&self, p: &Piece) -> f64 {
-        let b = piece_box(p);
+        self.outside_length_boxed(p, &piece_box(p))
+    }
+
+    /// [`RectAirspace::outside_length`] with the piece's box `b` ([`piece_box`]).
+    pub fn outside_length_boxed(&self, p: &Piece, b: &[f64; 4]) -> f64 {
         if b[0] >= self.min.x && b[1] >= self.min.y && b[2] <= self.max.x && b[3] <= self.max.y {
             return 0.0;
         }
@@ -269,6 +279,9 @@ impl RectAirspace {
 impl Airspace for RectAirspace {
     fn keep_out_length(&self, pieces: &[Piece]) -> f64 {
         pieces.iter().map(|p| self.outside_length(p)).sum()
+    }
+    fn keep_out_length_boxed(&self, pieces: &[Piece], boxes: &[[f64; 4]]) -> f64 {
+        pieces.iter().zip(boxes).map(|(p, b)| self.outside_length_boxed(p, b)).sum()
     }
 }
 
@@ -315,6 +328,10 @@ const REFINE_ROUNDS: usize = 5;
 const REFINE_EXCESS: f64 = 0.01;
 /// First steps of the refinement: window fraction and heading (rad).
 const REFINE_STEP: (f64, f64) = (0.08, 0.2);
+
+/// Dubins legs computed by corridor constructions since the process started (all threads): the
+/// unit of work the benchmarks report.
+pub static LEGS_EVALUATED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
 /// A cost: keep-out length first, then length (m), compared lexicographically.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -393,6 +410,7 @@ impl Builder<'_> {
         base: Cost,
         bound: Cost,
     ) -> Option<Leg> {
+        LEGS_EVALUATED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let seg = match b {
             End::Pose(p) => dubins_shortest(a, p, self.r_min),
             End::Target => dubins_to_point(a, self.target, self.r_min),
@@ -404,11 +422,19 @@ impl Builder<'_> {
         if let Some(o) = out.as_deref_mut() {
             o.clear();
         }
+        let pieces = seg.pieces();
+        // Each piece's end and box, once: the crossing tests and the keep-out test share them.
+        let mut ends = [Vec2::default(); super::MAX_SEGMENT_PIECES];
+        let mut boxes = [[0.0; 4]; super::MAX_SEGMENT_PIECES];
+        for (i, p) in pieces.iter().enumerate() {
+            ends[i] = p.end().position;
+            boxes[i] = piece_box(p);
+        }
+        let (ends, boxes) = (&ends[..pieces.len()], &boxes[..pieces.len()]);
         if !skipped.is_empty() {
-            let pieces = seg.pieces();
             let mut at = (0usize, 0.0f64);
             for w in skipped {
-                let s = first_window_crossing(pieces, at, self.window(w))?;
+                let s = first_window_crossing(pieces, ends, boxes, at, self.window(w))?;
                 at = s;
                 if let Some(o) = out.as_deref_mut() {
                     let offset: f64 = pieces[..s.0].iter().map(|p| p.length).sum();
@@ -416,7 +442,7 @@ impl Builder<'_> {
                 }
             }
         }
-        let cost = Cost { keep_out: self.airspace.keep_out_length(seg.pieces()), length: seg.length() };
+        let cost = Cost { keep_out: self.airspace.keep_out_length_boxed(pieces, boxes), length: seg.length() };
         Some(Leg { seg, cost })
     }
 }
@@ -426,8 +452,10 @@ impl Builder<'_> {
 /// ([`Piece::crossings`]), plus the piece's ends when they lie on the line within
 /// [`WINDOW_TOLERANCE`] (a crossing at a junction of two pieces); the point must lie on the
 /// window within the same tolerance.
-fn first_window_crossing(pieces: &[Piece], from: (usize, f64), w: [Vec2; 2]) -> Option<(usize, f64)> {
+fn first_window_crossing(pieces: &[Piece], ends: &[Vec2], boxes: &[[f64; 4]], from: (usize, f64), w: [Vec2; 2]) -> Option<(usize, f64)> {
     let e = w[1] - w[0];
+    let t = WINDOW_TOLERANCE;
+    let wb = [w[0].x.min(w[1].x) - t, w[0].y.min(w[1].y) - t, w[0].x.max(w[1].x) + t, w[0].y.max(w[1].y) + t];
     let len2 = e.norm2();
     let on_window = |q: Vec2| -> bool {
         if len2 == 0.0 {
@@ -440,6 +468,10 @@ fn first_window_crossing(pieces: &[Piece], from: (usize, f64), w: [Vec2; 2]) -> 
     let off_line = |q: Vec2| -> f64 { if len2 == 0.0 { q.dist(w[0]) } else { (q - w[0]).cross(e).abs() / len2.sqrt() } };
     let mut buf = [0.0; 2];
     for (k, p) in pieces.iter().enumerate().skip(from.0) {
+        let b = &boxes[k];
+        if b[0] > wb[2] || wb[0] > b[2] || b[1] > wb[3] || wb[1] > b[3] {
+            continue; // The piece's box misses the window's.
+        }
         let lo = if k == from.0 { from.1 } else { 0.0 };
         let mut hits = [f64::INFINITY; 4];
         let mut n = if len2 > 0.0 { p.crossings(w[0], w[1], &mut buf) } else { 0 };
@@ -448,7 +480,7 @@ fn first_window_crossing(pieces: &[Piece], from: (usize, f64), w: [Vec2; 2]) -> 
             hits[n] = 0.0;
             n += 1;
         }
-        if off_line(p.end().position) <= WINDOW_TOLERANCE {
+        if off_line(ends[k]) <= WINDOW_TOLERANCE {
             hits[n] = p.length;
             n += 1;
         }
@@ -662,7 +694,15 @@ pub fn corridor_route(start: Pose, portals: &[Portal], target: Vec2, r_min: f64,
                         Some(w) => (End::Pose(pose_of(to - 1, bj)), first_window(from)..w),
                         None => (End::Target, first_window(from)..k),
                     };
-                    // Between cold stages only the nominal states exist.
+                    // The chord bounds the leg from below: most candidates end here, before any
+                    // Dubins path is computed.
+                    let chord = match bend {
+                        End::Pose(p) => p.position.dist(pa.position),
+                        End::Target => target.dist(pa.position),
+                    };
+                    if !(Cost { keep_out: c0.keep_out, length: c0.length + chord }).less(best[to][bj].0) {
+                        continue;
+                    }
                     let Some(leg) = b.leg_within(pa, bend, range, None, c0, best[to][bj].0) else { continue };
                     let c = c0.add(leg.cost);
                     if c.less(best[to][bj].0) {

@@ -109,7 +109,9 @@ fn crossings_in_order(t: &Trajectory, portals: &[Portal]) -> Result<Vec<f64>, St
     let mut out = Vec::new();
     let (mut k, mut s, mut offset) = (0usize, 0.0f64, 0.0f64);
     for (w, p) in portals.iter().enumerate() {
-        let found = first_window_crossing(pieces, (k, s), p.window)
+        let ends: Vec<Vec2> = pieces.iter().map(|p| p.end().position).collect();
+        let boxes: Vec<[f64; 4]> = pieces.iter().map(piece_box).collect();
+        let found = first_window_crossing(pieces, &ends, &boxes, (k, s), p.window)
             .ok_or_else(|| format!("window {w} not crossed after piece {k} s {s}"))?;
         offset += pieces[k..found.0].iter().map(|p| p.length).sum::<f64>();
         k = found.0;
