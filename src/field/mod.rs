@@ -54,15 +54,24 @@
 //! `S r^-4 e_q` fits its share of the budget for some `q <= 10` is summed by its expansion (or
 //! directly, if that is cheaper); a leaf is summed directly; any other node is opened. Children
 //! partition their parent, so the summed nodes partition the threats and
-//! `J = sum_nodes J_node` exactly. The query keeps `E = sum e_node` (error bound) and
-//! `L = sum low_node` (exact value for direct nodes, `max(S/(r+R)^4, est - e)` for expanded ones),
-//! hence `|Ĵ - J| <= E` and `L <= J`. Two budget rules are used:
+//! `J = sum_nodes J_node` exactly. The query keeps `E = sum e_node` (error bound: truncation
+//! and the node's own rounding, see "Rounding") and `L = sum low_node` (the direct value
+//! deflated by its rounding for direct nodes, `max(S/(r+R)^4, est - e)` for expanded ones),
+//! hence `|Ĵ - J| <= E` and `L <= J` up to the rounding of these running sums, which
+//! `Outcome::interval` adds (`(k + 16) u` relative for `k` summed nodes). With
+//! `eps = 0.999 rel_tol` two budget rules are used:
 //!
-//! 1. *Fast pass* (heuristic share `0.15 tau^2 eps L` per node). Its result is returned only if
-//!    the certificate `E <= eps L` holds at the end; then `|Ĵ - J| <= E <= eps L <= eps J`.
+//! 1. *Fast pass* (heuristic share `0.15 tau^2 eps L` per node for truncation, and at most
+//!    `0.01 eps L` for the node's rounding). Its result is returned only if the certificate
+//!    `E' <= rel_tol L'` holds at the end (`E'`, `L'`: `E`, `L` with the running sums' rounding);
+//!    then `|Ĵ - J| <= E' <= rel_tol L' <= rel_tol J`.
 //! 2. *Provable pass*, run when the certificate fails (rare): a node may spend
-//!    `(eps L - E) * S_node / S_unvisited`, at most the unspent budget, so `E <= eps L` is an
-//!    invariant (`L` only grows), and again `|Ĵ - J| <= eps J`.
+//!    `(eps L - E) * S_node / S_unvisited`, truncation plus rounding, at most the unspent
+//!    budget, so `E <= eps L` is an invariant (`L` only grows; a direct leaf adds at most
+//!    `46 u` of its value to `E`), and the `1e-3 rel_tol` left over covers the running sums
+//!    while they have fewer than about `4e-4 rel_tol / u` terms (3.6 million at 1e-6). Where
+//!    even that fails (a tolerance below about 1e-13, or trees of billions of nodes) the query
+//!    sums every threat directly.
 //!
 //! Threats added by [`ThreatField::insert`] wait in a side list summed exactly (and counted in
 //! `L` from the start) until it holds [`SIDE_LIST_MAX`] threats, when the tree is rebuilt.
@@ -114,12 +123,17 @@
 //! differ from each other in the last bits).
 //!
 //! *Rounding.* All terms are non-negative, so a floating-point sum of `n` of them has relative
-//! error at most `n u` (`u = 2^-53`). A node's moments carry absolute errors at most
-//! `n_node u S`; an accepted expansion (`tau < 0.75`) has terms whose absolute values add up to
-//! at most `((1 + tau)/(1 - tau))^4 < 2401` times its value. Together the rounding stays below
-//! `4 * 2401 (n + 200) u` relative (1.1e-7 for `n = 10^5`), so the budget uses
-//! `rel_tol - 4 * 2401 (n + 200) u` and the total, truncation plus rounding, stays within
-//! `rel_tol` (for very large `n` the budget shrinks towards exact summation).
+//! error at most `n u` (`u = 2^-53`). A node's scaled moments (`|t| <= 1`) carry absolute errors
+//! at most `(n_node + 40) u S`; the expansion's terms `(n+1)(m+1) |u|^-n |u|^-m |M_nm|` add up
+//! to at most `S r^-4 (1 - tau)^-4 = S / (r - R)^4`, and its evaluation (powers of `w`, 66
+//! products and sums, `r^-4`) adds at most about `150 u` of that. So each accepted expansion is
+//! within `4 (n_node + 200) u S / (r - R)^4` of the real expansion (a factor 4 to spare), and
+//! that is added to the node's `e` (for a group, at `r = d_min`, the largest). A direct node of
+//! `m` terms is within `(m + 14) u` of its value (above). Every node thus pays for its own
+//! rounding: the bound no longer grows with the total `n`. (It used to be one global
+//! `4 * 2401 (n + 200) u`, taken from the budget: at 933k threats the budget was 0 and every
+//! query summed every threat directly; issue 14.) The heuristic passes expand a node only if its
+//! rounding is at most 1 % of the budget, so near nodes of many threats are opened instead.
 //!
 //! # Threshold decisions
 //!
@@ -131,22 +145,27 @@
 //! (five roundings, `dx` included), and the sequential sum of `n` non-negative terms adds at most
 //! `(n - 1) u` relative, so `|D - J| <= gamma J` with `gamma = (n + 16) u` (inflated by 0.1 % for
 //! second-order terms; thresholds outside `[1e-280, 1e280]` go straight to direct summation, so
-//! no underflow spoils this). A tree traversal gives, for the real `J`, `|est - J| <= err + rho J`
-//! and `low <= (1 + rho) J` (truncation as above, rounding `rho` as below). Hence
-//! `J in [lo, hi]`, `lo = max(est - err, low) / (1 + rho)`, `hi = (est + err) / (1 - rho)`, and
+//! no underflow spoils this). A tree traversal gives, for the real `J`, an interval
+//! `J in [lo, hi]`, `lo = max(est - E', L')`, `hi = est + E'` (truncation and rounding as above,
+//! `Outcome::interval`), so
 //! `D in [lo (1 - gamma), hi (1 + gamma)]` (8 more `u` cover the rounding of these products).
 //! If `lo (1 - gamma) > threshold` then `D > threshold`; if `hi (1 + gamma) <= threshold` then
 //! `D <= threshold`. Only when neither holds is another pass made, and after the last one `D`
 //! itself is summed (`O(n)`).
 //!
 //! *Passes.* The traversal is the one above with an *absolute* budget `eta * threshold` shared
-//! by the same heuristic rule (`KAPPA tau^2` per node), `eta = 1/8, 1e-3, 1e-7`: far from the
-//! threshold the first, very cheap pass decides (at `J << threshold` low orders and big nodes
+//! by the same heuristic rule (`KAPPA tau^2` per node), `eta = 1/8, 1e-3, 1e-6, 1e-9`: far from
+//! the threshold the first, very cheap pass decides (at `J << threshold` low orders and big nodes
 //! suffice; at `J >> threshold` the traversal stops as soon as `low` alone decides, usually after
 //! the nearest leaf). Only points with `J` within about `1e-3` of the threshold need the second
-//! pass, within about `1e-7` the third, and within about `2e-7` (rounding of the tree) the direct
-//! sum, which therefore also settles every case where `D` itself lies within rounding of the
-//! threshold: the answer is then `D`'s, whichever side of the threshold the real `J` is.
+//! pass, within about `1e-6` the third, `1e-9` the fourth, and within about `gamma + 1e-9` the
+//! direct sum, which therefore also settles every case where `D` itself lies within rounding of
+//! the threshold: the answer is then `D`'s, whichever side of the threshold the real `J` is.
+//! That last step is `O(n)` and cannot be avoided: `D`'s bits depend on the order of all `n`
+//! terms. It is reached only by points whose `J` lies within about `1e-9` relative of the
+//! threshold, which a generic field hardly ever has (none in the 2 million centroids of the
+//! 1M-threat benchmarks); a field built so that many centroids sit exactly on the threshold (a
+//! lattice with `no_fly_radius` tuned to it) pays `O(n)` for each of those.
 //!
 //! *Bounds for increments.* The [`Exceedance::bound`] of a "no" answer is some `U` with
 //! `D <= U <= threshold`. When a threat is appended, the new direct sum is `fl(D + term)` and
@@ -179,9 +198,6 @@ pub const DIRECT_MAX: usize = 64;
 /// Most pop-up threats kept in the side list before [`ThreatField::insert`] rebuilds the tree.
 pub const SIDE_LIST_MAX: usize = 128;
 
-/// Relative rounding bound per threat (see the module docs): `4 * 2401 * 2^-53`.
-const ROUNDING_PER_THREAT: f64 = 4.0 * 2401.0 * f64::EPSILON / 2.0;
-
 /// `u = 2^-53`, the unit roundoff of `f64`.
 const UNIT_ROUNDOFF: f64 = f64::EPSILON / 2.0;
 
@@ -199,10 +215,7 @@ const THRESHOLD_MAX: f64 = 1e280;
 
 /// Absolute truncation budgets of the successive passes of [`ThreatField::exceedance`], as
 /// fractions of the threshold; undecided after the last, it sums directly.
-const EXCEEDANCE_PASSES: [f64; 3] = [0.125, 1e-3, 1e-7];
-
-/// Inflation of a computed truncation bound for its own rounding (a few dozen `u` at most).
-const ERR_INFLATION: f64 = 1.0 + 1e-10;
+const EXCEEDANCE_PASSES: [f64; 4] = [0.125, 1e-3, 1e-6, 1e-9];
 
 /// Traversal diagnostics summed over a batch (see [`ThreatField::costs_stats`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -238,10 +251,16 @@ pub struct Exceedance {
     pub bound: f64,
 }
 
-/// The truncation budget left once rounding of `n` threats is set aside.
-fn truncation_budget(rel_tol: f64, n: usize) -> f64 {
-    (rel_tol - ROUNDING_PER_THREAT * (n as f64 + 200.0)).max(0.0)
+/// The error budget a traversal shares among its nodes for a relative tolerance `rel_tol`:
+/// [`BUDGET_SHARE`] of it, the rest covering the rounding of the traversal's running sums
+/// (module docs, "Rounding").
+fn truncation_budget(rel_tol: f64) -> f64 {
+    rel_tol * BUDGET_SHARE
 }
+
+/// Share of the tolerance the nodes' truncation and rounding bounds may use (the rest, `1e-3`
+/// relative, covers the rounding of the running sums: `(nodes + 16) u`, far below it).
+const BUDGET_SHARE: f64 = 1.0 - 1e-3;
 
 /// Eq. 1 by direct summation: the tested reference. `p` in m, result in `1/m^4` (times strength).
 ///
@@ -374,15 +393,21 @@ impl ThreatField {
             stats.direct_terms += tree.len();
             return (side + tree.direct_all(p), stats);
         }
-        let eps = truncation_budget(self.rel_tol, self.threats.len());
-        let fast = tree.eval(p, eps, side, Budget::Fast, f64::INFINITY, &mut stats);
-        if fast.err <= eps * fast.low {
-            return (side + fast.est, stats);
+        let eps = truncation_budget(self.rel_tol);
+        let start = tree::Outcome::direct(side, self.side_s.len());
+        let fast = tree.eval(p, eps, start, Budget::Fast, f64::INFINITY, &mut stats);
+        if fast.certified(self.rel_tol) {
+            return (fast.est, stats);
         }
         stats.fallback = true;
-        let sure = tree.eval(p, eps, side, Budget::Provable, f64::INFINITY, &mut stats);
-        debug_assert!(sure.err <= eps * sure.low);
-        (side + sure.est, stats)
+        let sure = tree.eval(p, eps, start, Budget::Provable, f64::INFINITY, &mut stats);
+        if sure.certified(self.rel_tol) {
+            return (sure.est, stats);
+        }
+        // Only for tolerances near the rounding of a direct sum (below about 1e-13) or trees of
+        // billions of nodes: the direct sum is then the best there is.
+        stats.direct_terms += tree.len();
+        (side + tree.direct_all(p), stats)
     }
 
     /// [`cost`](Self::cost) at every point, to the same guarantee, in parallel (rayon). Batches
@@ -465,13 +490,13 @@ impl ThreatField {
             }
             return total;
         };
-        let eps = truncation_budget(self.rel_tol, self.threats.len());
+        let eps = truncation_budget(self.rel_tol);
         let mut acc = [tree::Outcome::default(); GROUP];
         let mut shared = QueryStats::default();
         if ps[..g].iter().all(|p| p.is_finite()) {
             for (a, p) in acc.iter_mut().zip(&ps[..g]) {
                 let side = self.kernel.direct(&self.side_x, &self.side_y, &self.side_s, *p);
-                *a = tree::Outcome { est: side, err: 0.0, low: side, complete: true };
+                *a = tree::Outcome::direct(side, self.side_s.len());
             }
             shared.direct_terms += g * self.side_s.len();
             tree.eval_group(&ps[..g], eps, &mut acc[..g], &mut shared);
@@ -481,7 +506,7 @@ impl ThreatField {
         }
         total.add(&shared, 0);
         for ((p, o), a) in ps.iter().zip(out.iter_mut()).zip(&acc[..g]) {
-            *o = if a.err <= eps * a.low {
+            *o = if a.certified(self.rel_tol) {
                 a.est
             } else if STATS {
                 let (v, s) = self.cost_stats(*p);
@@ -542,35 +567,34 @@ impl ThreatField {
             Exceedance { exceeds: d > threshold, bound: d }
         };
         let n = self.threats.len();
-        let rho = ROUNDING_PER_THREAT * (n as f64 + 200.0);
         let Some(tree) = &self.tree else {
             return (exact(&mut stats), stats);
         };
-        if !p.is_finite() || !(THRESHOLD_MIN..=THRESHOLD_MAX).contains(&threshold) || rho > 1e-3 {
+        // J (real) lies in [lo, hi] => D lies in [lo (1 - slack), hi (1 + slack)].
+        let slack = direct_rounding(n) + 8.0 * UNIT_ROUNDOFF;
+        if !p.is_finite() || !(THRESHOLD_MIN..=THRESHOLD_MAX).contains(&threshold) || slack > 1e-3 {
             stats.fallback = true;
             return (exact(&mut stats), stats);
         }
-        // J (real) lies in [lo, hi] => D lies in [lo (1 - slack), hi (1 + slack)].
-        let slack = direct_rounding(n) + 8.0 * UNIT_ROUNDOFF;
         let side = self.kernel.direct(&self.side_x, &self.side_y, &self.side_s, p);
         if STATS {
             stats.direct_terms += self.side_s.len();
         }
-        let stop = threshold * (1.0 + rho) / (1.0 - slack) * (1.0 + 8.0 * UNIT_ROUNDOFF);
+        let start = tree::Outcome::direct(side, self.side_s.len());
+        // The running `low` past which `lo (1 - slack) > threshold` holds, whatever the number
+        // of summed nodes (at most every node and the side list).
+        let rho_max = tree::Outcome::sum_rounding(tree.node_count() as u32 + 1);
+        let stop = threshold / (1.0 - rho_max) / (1.0 - slack) * (1.0 + 8.0 * UNIT_ROUNDOFF);
         for eta in EXCEEDANCE_PASSES {
-            let o = tree.eval(p, eta * threshold, side, Budget::Absolute, stop, &mut stats);
-            let est = side + o.est;
-            let err = o.err * ERR_INFLATION;
-            let lo = if o.complete { (est - err).max(o.low) } else { o.low };
-            let lo = lo / (1.0 + rho) * (1.0 - slack);
+            let o = tree.eval(p, eta * threshold, start, Budget::Absolute, stop, &mut stats);
+            let (lo, hi, _) = o.interval();
+            let lo = lo * (1.0 - slack);
             if lo > threshold {
                 return (Exceedance { exceeds: true, bound: lo }, stats);
             }
-            if o.complete {
-                let hi = (est + err) / (1.0 - rho) * (1.0 + slack);
-                if hi <= threshold {
-                    return (Exceedance { exceeds: false, bound: hi }, stats);
-                }
+            let hi = hi * (1.0 + slack);
+            if hi <= threshold {
+                return (Exceedance { exceeds: false, bound: hi }, stats);
             }
         }
         stats.fallback = true;

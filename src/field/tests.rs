@@ -1,4 +1,5 @@
 use super::*;
+use super::tree::Outcome;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use rand::{Rng, SeedableRng};
@@ -115,13 +116,15 @@ fn provable_pass_alone_meets_the_bound() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let t = uniform(5000, 10_000.0, &mut rng);
     let tree = Tree::build(&t).expect("threats");
-    let eps = truncation_budget(FIELD_REL_TOL, t.len());
+    let eps = truncation_budget(FIELD_REL_TOL);
     for _ in 0..200 {
         let p = Vec2::new(rng.random_range(-1000.0..11_000.0), rng.random_range(-1000.0..11_000.0));
-        let o = tree.eval(p, eps, 0.0, Budget::Provable, f64::INFINITY, &mut QueryStats::default());
-        assert!(o.err <= eps * o.low);
+        let start = Outcome::direct(0.0, 0);
+        let o = tree.eval(p, eps, start, Budget::Provable, f64::INFINITY, &mut QueryStats::default());
+        assert!(o.certified(FIELD_REL_TOL), "{o:?}");
         let exact = threat_cost_direct(&t, p);
-        assert!(o.low <= exact * (1.0 + 1e-12));
+        let (lo, hi, _) = o.interval();
+        assert!(lo <= exact && exact <= hi, "{lo} {exact} {hi}");
         assert_close(o.est, exact, FIELD_REL_TOL, "provable");
     }
 }
@@ -565,6 +568,83 @@ proptest! {
             let v = k.direct(&xs, &ys, &ss, p);
             assert_close(v, exact, 64.0 * f64::EPSILON, "kernel");
             prop_assert_eq!(v.to_bits(), k.direct(&xs, &ys, &ss, p).to_bits());
+        }
+    }
+}
+
+/// Regression (issue 14, threat density): the rounding bound of a query used to grow with the
+/// total number of threats, `4 * 2401 (n + 200) u`, and was taken from the truncation budget;
+/// past `n` of about `rel_tol / 1.07e-12` (933k threats at 1e-6) the budget was 0 and every
+/// query summed every threat directly (1M threats: 5e9 terms for 5000 points). Each node now
+/// bounds its own rounding. At `rel_tol = 1e-7` the old cliff sat at 93k threats: 120k
+/// threats at the benchmark's 300 m spacing must still expand far nodes, and be right.
+#[test]
+fn rounding_does_not_grow_with_the_threat_count() {
+    let mut rng = ChaCha8Rng::seed_from_u64(14);
+    let n = 120_000;
+    let side = 300.0 * (n as f64).sqrt();
+    let t = uniform(n, side, &mut rng);
+    let tol = 1e-7;
+    let f = ThreatField::with_tolerance(&t, tol);
+    let q: Vec<Vec2> =
+        (0..40).map(|_| Vec2::new(rng.random_range(0.0..side), rng.random_range(0.0..side))).collect();
+    for p in &q {
+        let (v, st) = f.cost_stats(*p);
+        assert_close(v, threat_cost_direct(&t, *p), tol, "120k threats at 1e-7");
+        assert!(st.expansions > 0 && st.direct_terms < n / 20, "{st:?}");
+    }
+    let mut batch = vec![0.0; q.len()];
+    let st = f.costs_stats(&q, &mut batch);
+    assert!(st.direct_terms < q.len() * n / 20, "{st:?}");
+}
+
+/// Exact threshold decisions in a field of extreme density: 50,000 threats in a 1 m square
+/// (spacing 4.5 mm), mixed strengths, and thresholds at the direct sum itself, one ulp either
+/// side and at relative offsets down to 1e-12 (module docs, "Threshold decisions"); with the
+/// number of full direct sums counted: only thresholds within rounding of `D` may need one.
+#[test]
+fn exceedance_is_exact_at_extreme_density() {
+    let mut rng = ChaCha8Rng::seed_from_u64(41);
+    let n = 50_000;
+    let t: Vec<Threat> =
+        (0..n).map(|_| th(rng.random_range(0.0..1.0), rng.random_range(0.0..1.0), rng.random_range(0.5..2.0))).collect();
+    let f = ThreatField::new(&t);
+    let mut direct_sums = 0;
+    let mut decisions = 0;
+    for _ in 0..30 {
+        let p = Vec2::new(rng.random_range(-0.2..1.2), rng.random_range(-0.2..1.2));
+        let d = threat_cost_direct(&t, p);
+        for th in thresholds_around(d) {
+            assert_exceedance(&f, p, th);
+            let (_, st) = f.exceedance_stats(p, th);
+            decisions += 1;
+            if st.direct_terms >= n {
+                direct_sums += 1;
+                let rel = (th - d).abs() / d;
+                assert!(rel < 1e-9, "a direct sum for a threshold {rel:e} away from D");
+            }
+        }
+    }
+    // At most the thresholds within 1e-9 of D (the exact value, 2 ulps, 1e-12 twice; 1e-9 twice).
+    assert!(direct_sums <= 7 * 30, "{direct_sums} of {decisions}");
+}
+
+/// The same decisions in the no-fly setting of a dense generated field: 200,000 threats in the
+/// paper's 8 km × 6 km region, thresholds `1 / r^4` for radii that put a share of the centroids
+/// on either side, every answer compared with the direct sum's.
+#[test]
+fn exceedance_near_the_no_fly_threshold_in_a_dense_field() {
+    let mut rng = ChaCha8Rng::seed_from_u64(42);
+    let n = 200_000;
+    let t: Vec<Threat> =
+        (0..n).map(|_| th(rng.random_range(0.0..8000.0), rng.random_range(0.0..6000.0), 1.0)).collect();
+    let f = ThreatField::new(&t);
+    let q: Vec<Vec2> = (0..60).map(|_| Vec2::new(rng.random_range(0.0..8000.0), rng.random_range(0.0..6000.0))).collect();
+    for p in &q {
+        let d = threat_cost_direct(&t, *p);
+        // The threshold at the point's own value, and the generator's radius.
+        for th in [d, d * (1.0 + 1e-10), d * (1.0 - 1e-10), 1.0 / 1.7f64.powi(4)] {
+            assert_exceedance(&f, *p, th);
         }
     }
 }

@@ -86,16 +86,102 @@ pub(crate) enum Budget {
 
 /// Heuristic share of the fast pass, per unit `tau^2` (tuned, not part of the proof).
 const KAPPA: f64 = 0.15;
+/// Heuristic share of the budget one node's rounding bound may take in the fast passes (not
+/// part of the proof: the final certificate counts every node's rounding).
+const ROUND_SHARE: f64 = 0.01;
+
+/// Unit roundoff of `f64`, `u = 2^-53`.
+const U: f64 = f64::EPSILON / 2.0;
+/// Rounding of a direct sum of `m` terms by [`Kernel`]: within `(m + 13) u` of the real sum
+/// (module docs of [`crate::field`], "Direct sums"); one more `u`, and 0.1 % for second order.
+#[inline(always)]
+fn direct_rounding(m: usize) -> f64 {
+    (m as f64 + 14.0) * U * 1.001
+}
+/// Rounding of one accepted expansion of a node of `m` threats, strength `S`, radius `R`, at
+/// distance `r` (absolute, units of `J`): `4 (m + 200) u S / (r - R)^4` (module docs, "Rounding").
+#[inline(always)]
+fn expansion_rounding(m: usize, strength: f64, r_minus_radius: f64) -> f64 {
+    let d2 = r_minus_radius * r_minus_radius;
+    4.0 * (m as f64 + 200.0) * U * strength / (d2 * d2)
+}
+
+/// Inflation of a computed truncation bound for its own rounding (a few dozen `u` at most).
+const ERR_INFLATION: f64 = 1.0 + 1e-10;
 
 /// Result of one traversal: estimate, certified error bound, certified lower bound.
+///
+/// `err` bounds the truncation and the rounding of every summed node; `low` is the sum of the
+/// nodes' certified lower bounds. What is left, the rounding of these running sums themselves
+/// (`summed` terms each), is applied by [`Outcome::interval`].
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Outcome {
     pub est: f64,
     pub err: f64,
     pub low: f64,
+    /// Number of partial sums added into `est`, `err` and `low` (nodes and the side list).
+    pub summed: u32,
     /// Whether every node was summed (false: stopped early on `low > stop_above`; then only
     /// `low` is meaningful).
     pub complete: bool,
+}
+
+impl Outcome {
+    /// The outcome of a direct sum `v` of `m` terms (the side list): nothing else summed yet.
+    pub(crate) fn direct(v: f64, m: usize) -> Outcome {
+        let mut o = Outcome { complete: true, ..Outcome::default() };
+        o.add_direct(v, m);
+        o
+    }
+
+    /// Adds a node summed directly: `v` of `m` terms.
+    #[inline(always)]
+    fn add_direct(&mut self, v: f64, m: usize) {
+        let r = direct_rounding(m);
+        self.est += v;
+        self.err += r * v;
+        self.low += v * (1.0 - r);
+        self.summed += 1;
+    }
+
+    /// Adds an expanded node: value `v`, bound `e` of its truncation and rounding, and `interval`
+    /// a certified lower bound of its part of `J`.
+    #[inline(always)]
+    fn add_expansion(&mut self, v: f64, e: f64, interval: f64) {
+        self.est += v;
+        self.err += e;
+        self.low += interval.max(v - e);
+        self.summed += 1;
+    }
+
+    /// Relative rounding of the running sums: `summed` non-negative additions each, plus a few
+    /// roundings per term of the lower bounds (`S / (r + R)^4`, `v (1 - r)`).
+    #[inline]
+    pub(crate) fn sum_rounding(summed: u32) -> f64 {
+        (summed as f64 + 16.0) * U * 1.001
+    }
+
+    /// `[lo, hi]` containing the real `J` of the traversed threats, and `E >= |est - J|` (units
+    /// of `J`). Only meaningful for a complete traversal, except `lo` (always a lower bound).
+    #[inline]
+    pub(crate) fn interval(&self) -> (f64, f64, f64) {
+        let rho = Self::sum_rounding(self.summed);
+        // est is a sum of values v_i with |v_i| <= v_i + 2 e_i: its rounding is below
+        // rho (|est| + 2 err); err itself may be rounded down by rho relative.
+        let e = (self.err * ERR_INFLATION * (1.0 + rho) + rho * (self.est.abs() + 2.0 * self.err)) * (1.0 + 4.0 * U);
+        let low = self.low * (1.0 - rho);
+        if !self.complete {
+            return (low, f64::INFINITY, f64::INFINITY);
+        }
+        ((self.est - e).max(low), self.est + e, e)
+    }
+
+    /// Whether `|est - J| <= rel_tol J` is certified.
+    #[inline]
+    pub(crate) fn certified(&self, rel_tol: f64) -> bool {
+        let (_, _, e) = self.interval();
+        e <= rel_tol * self.low * (1.0 - Self::sum_rounding(self.summed))
+    }
 }
 
 #[derive(Clone)]
@@ -190,25 +276,22 @@ impl Tree {
         self.kernel.direct(&self.xs, &self.ys, &self.ss, p)
     }
 
-    /// One certified traversal. `low0` is a certified lower bound of the part of `J(p)` not in
-    /// the tree (the side list), used to size the budget. The traversal stops early, with an
-    /// incomplete `est` and `err` but a valid `low`, as soon as `low > stop_above`.
+    /// One certified traversal, added to `start` (the side list's outcome: its value counts in
+    /// `low`, which sizes the budget). The traversal stops early, with an incomplete `est` and
+    /// `err` but a valid `low`, as soon as `low > stop_above`.
     pub(crate) fn eval(
         &self,
         p: Vec2,
         eps: f64,
-        low0: f64,
+        start: Outcome,
         budget: Budget,
         stop_above: f64,
         stats: &mut QueryStats,
     ) -> Outcome {
-        let mut est = 0.0;
-        let mut err = 0.0;
-        let mut low = low0;
+        let mut o = start;
         let mut unvisited = self.nodes[0].strength;
         let mut stack = [0u32; STACK];
         let mut sp = 1usize;
-        let mut complete = true;
         while sp > 0 {
             sp -= 1;
             let i = stack[sp] as usize;
@@ -225,28 +308,34 @@ impl Tree {
                 let r = r2.sqrt();
                 let tau = rr / r;
                 let inv_r4 = 1.0 / (r2 * r2);
+                let round = expansion_rounding(count, node.strength, r - rr);
+                // Truncation budget; rounding is checked against its own heuristic share in the
+                // heuristic passes, and shares the budget in the provable one.
                 let b = match budget {
-                    Budget::Fast => eps * low * KAPPA * tau * tau,
+                    Budget::Fast => eps * o.low * KAPPA * tau * tau,
                     Budget::Absolute => eps * KAPPA * tau * tau,
                     Budget::Provable => {
                         let share = if unvisited > 0.0 { (node.strength / unvisited).min(1.0) } else { 1.0 };
-                        (eps * low - err).max(0.0) * share
+                        (eps * o.low - o.err).max(0.0) * share - round
                     }
                 };
-                if let Some((q, e)) = choose_order(tau, &node.weight, inv_r4, b) {
+                let round_ok = match budget {
+                    Budget::Fast => round <= eps * o.low * ROUND_SHARE,
+                    Budget::Absolute => round <= eps * ROUND_SHARE,
+                    Budget::Provable => true,
+                };
+                if let Some((q, e)) = if round_ok { choose_order(tau, &node.weight, inv_r4, b) } else { None } {
                     let ncoef = (q + 1) * (q + 2) / 2;
                     // Otherwise the direct sum below is cheaper (and exact).
                     cheap_direct = count <= COEF_COST * ncoef;
                     if !cheap_direct {
                         let v = self.expand(i, ux, uy, inv_r4, q);
                         let lower_interval = node.strength / ((r + rr) * (r + rr)).powi(2);
-                        est += v;
-                        err += e;
-                        low += lower_interval.max(v - e);
+                        o.add_expansion(v, e + round, lower_interval);
                         unvisited -= node.strength;
                         stats.expansions += 1;
-                        if low > stop_above {
-                            complete = sp == 0;
+                        if o.low > stop_above {
+                            o.complete = sp == 0;
                             break;
                         }
                         continue;
@@ -256,12 +345,11 @@ impl Tree {
             if node.right == 0 || cheap_direct {
                 let (a, b) = (node.start as usize, node.end as usize);
                 let v = self.kernel.direct(&self.xs[a..b], &self.ys[a..b], &self.ss[a..b], p);
-                est += v;
-                low += v;
+                o.add_direct(v, count);
                 unvisited -= node.strength;
                 stats.direct_terms += count;
-                if low > stop_above {
-                    complete = sp == 0;
+                if o.low > stop_above {
+                    o.complete = sp == 0;
                     break;
                 }
                 continue;
@@ -276,7 +364,7 @@ impl Tree {
             stack[sp + 1] = near as u32;
             sp += 2;
         }
-        Outcome { est, err, low, complete }
+        o
     }
 
     /// One fast-budget traversal shared by a group of nearby points `ps` (at most [`GROUP`]):
@@ -318,7 +406,10 @@ impl Tree {
                 let inv_r4 = 1.0 / (d2 * d2);
                 let low = acc.iter().map(|o| o.low).fold(f64::INFINITY, f64::min);
                 let budget = eps * low * KAPPA * tau * tau;
-                if let Some((q, e)) = choose_order(tau, &node.weight, inv_r4, budget) {
+                // (r - R)^-4 is largest at r = d_min: one rounding bound for every point.
+                let round = expansion_rounding(count, node.strength, d_min - rr);
+                let round_ok = round <= eps * low * ROUND_SHARE;
+                if let Some((q, e)) = if round_ok { choose_order(tau, &node.weight, inv_r4, budget) } else { None } {
                     let ncoef = (q + 1) * (q + 2) / 2;
                     cheap_direct = count <= COEF_COST * ncoef;
                     if !cheap_direct {
@@ -343,9 +434,7 @@ impl Tree {
                         let d_max = (dist2(node, b).sqrt() + rho) * GROUP_INFLATION + rr;
                         let lower_interval = node.strength / (d_max * d_max).powi(2) * GROUP_DEFLATION;
                         for (o, &v) in acc.iter_mut().zip(&vals[..g]) {
-                            o.est += v;
-                            o.err += e;
-                            o.low += lower_interval.max(v - e);
+                            o.add_expansion(v, e + round, lower_interval);
                         }
                         stats.expansions += g;
                         continue;
@@ -357,8 +446,7 @@ impl Tree {
                 let mut vals = [0.0f64; GROUP];
                 self.kernel.direct_many(&self.xs[a..z], &self.ys[a..z], &self.ss[a..z], ps, &mut vals);
                 for (o, &v) in acc.iter_mut().zip(&vals[..g]) {
-                    o.est += v;
-                    o.low += v;
+                    o.add_direct(v, count);
                 }
                 stats.direct_terms += g * count;
                 continue;
