@@ -248,30 +248,53 @@ pub struct MissionPlan {
     pub planner: Planner,
     /// The decision: paths, costs, assignment, routes.
     pub decision: Decision,
-    /// The per-pattern table, or why it was not computed (too many patterns).
+    /// The per-pattern table (its computed rows), or why it was not computed.
     pub patterns: Result<Vec<PatternBest>, String>,
+    /// The candidate patterns the table's time budget left out ([`PlanOptions::patterns`]).
+    pub patterns_missing: Option<assignment::MissingPatterns>,
     /// The assignment solver used.
     pub solver: Solver,
     /// Stage times (s).
     pub timings: Timings,
 }
 
-/// Plan a scenario's t = 0 decision with the given assignment solver.
+/// Options of [`plan_mission_with`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PlanOptions {
+    /// The assignment solver.
+    pub solver: Solver,
+    /// How much of the pattern table to compute (its time budget); the optimum itself is never
+    /// subject to it.
+    pub patterns: assignment::TableOptions,
+}
+
+/// Plan a scenario's t = 0 decision with the given assignment solver (and the default pattern
+/// table budget).
 pub fn plan_mission(s: &Scenario, solver: Solver) -> Result<MissionPlan, DecideError> {
+    plan_mission_with(s, &PlanOptions { solver, ..PlanOptions::default() })
+}
+
+/// Plan a scenario's t = 0 decision with `opts`.
+pub fn plan_mission_with(s: &Scenario, opts: &PlanOptions) -> Result<MissionPlan, DecideError> {
+    let solver = opts.solver;
     let clock = Instant::now();
     let mut planner = Planner::for_scenario(s)?;
     let agents = Agent::initial(s);
     let targets: Vec<usize> = (0..s.targets.len()).collect();
     let decision = planner.decide(s, &agents, &targets, Targeting::Assign(solver))?;
     let t_patterns = Instant::now();
-    let patterns = match &decision.assignment {
-        Some((problem, _)) => assignment::pattern_table(problem).map_err(|e| e.to_string()),
-        None => Ok(Vec::new()),
+    let (patterns, patterns_missing) = match &decision.assignment {
+        Some((problem, _)) => {
+            let t = assignment::pattern_table_within(problem, &opts.patterns);
+            let missing = t.missing_patterns();
+            (Ok(t.rows), missing)
+        }
+        None => (Ok(Vec::new()), None),
     };
     let mut timings = decision.timings;
     timings.assignment += t_patterns.elapsed().as_secs_f64();
     timings.total = clock.elapsed().as_secs_f64();
-    Ok(MissionPlan { scenario: s.clone(), planner, decision, patterns, solver, timings })
+    Ok(MissionPlan { scenario: s.clone(), planner, decision, patterns, patterns_missing, solver, timings })
 }
 
 /// Build one UAV's route along a path given as the triangulation edges of its waypoints (SPEC §5):

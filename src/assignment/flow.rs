@@ -10,8 +10,12 @@
 //!   target with load 0 whenever one is reachable. The marginals are increasing for `k ≥ 1`
 //!   (`g` is convex there), so one arc per increment, filled in order, represents the convex
 //!   cost exactly.
-//! - [`Loads::Exact`] (pattern table): target `j` takes exactly `cap[j]` UAVs (a transportation
-//!   problem; the caps sum to the number of UAVs).
+//! - [`Loads::Bounded`] (pattern table): target `j` takes between `demand[j]` and `cap[j]` UAVs
+//!   (with `demand = cap` summing to the number of UAVs, a transportation problem). Units below
+//!   the demand cost `−BIG` as the first unit of `Convex` does; within each target the unit
+//!   costs are non-decreasing, so the rule "end at the cheapest target short of its demand if
+//!   one is reachable, else at the cheapest one below its cap" is successive shortest paths on
+//!   the full network.
 //!
 //! Successive shortest paths, adding UAVs one at a time, keep the flow optimal for the UAVs
 //! added so far (the residual graph has no negative cycle), so the final flow is optimal.
@@ -30,8 +34,10 @@ pub(crate) enum Loads<'a> {
     /// At least one UAV per target, then convex marginals `marginal[m] = g(m+1) − g(m)`
     /// (indexed by the current load `m ≥ 1`).
     Convex { marginal: &'a [f64] },
-    /// Exactly `cap[k]` UAVs on the `k`-th target of the set.
-    Exact { cap: &'a [usize] },
+    /// Between `demand[k]` and `cap[k]` UAVs on the `k`-th target of the set, no load cost (the
+    /// pattern table's relaxation). Units below the demand are charged `−BIG` as for
+    /// [`Loads::Convex`]: a path ends at a target short of its demand whenever one is reachable.
+    Bounded { demand: &'a [usize], cap: &'a [usize] },
 }
 
 const NONE: usize = usize::MAX;
@@ -158,14 +164,20 @@ impl FlowWork {
                         }
                     }
                 }
-                Loads::Exact { cap } => {
-                    for t in 0..k {
-                        if self.load[t] < cap[t] && self.dist[t] < f64::INFINITY {
-                            let d = self.dist[t] + self.pot[t];
-                            if d < best {
-                                best = d;
-                                end = t;
+                Loads::Bounded { demand, cap } => {
+                    for pass in [true, false] {
+                        for t in 0..k {
+                            let open = if pass { self.load[t] < demand[t] } else { self.load[t] < cap[t] };
+                            if open && self.dist[t] < f64::INFINITY {
+                                let d = self.dist[t] + self.pot[t];
+                                if d < best {
+                                    best = d;
+                                    end = t;
+                                }
                             }
+                        }
+                        if end != NONE {
+                            break;
                         }
                     }
                 }
@@ -230,6 +242,11 @@ impl FlowWork {
         }
         if let Loads::Convex { .. } = loads {
             if self.load[..k].iter().any(|&l| l == 0) {
+                return false;
+            }
+        }
+        if let Loads::Bounded { demand, .. } = loads {
+            if self.load[..k].iter().zip(demand).any(|(&l, &d)| l < d) {
                 return false;
             }
         }

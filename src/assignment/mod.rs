@@ -66,7 +66,9 @@ pub mod patterns;
 pub use brute::{BRUTE_FORCE_LIMIT, brute_force_size, pattern_table_brute, solve_brute};
 pub use exact::{SearchStats, solve_exact, solve_exact_with_stats};
 pub use patterns::{
-    PATTERN_LIMIT, for_each_pattern, pattern_best, pattern_count, pattern_table, pattern_table_with_limit,
+    MissingPatterns, PATTERN_BUDGET_S, PATTERN_LIMIT, PATTERN_LIST_LIMIT, PatternTable, TableOptions,
+    for_each_pattern, pattern_best, pattern_count, pattern_table, pattern_table_with_limit, pattern_table_within,
+    table_order,
 };
 
 use crate::scenario::ForceOver;

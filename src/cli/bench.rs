@@ -187,8 +187,8 @@ pub fn trajectory(s: &uavcoop::scenario::Scenario) -> anyhow::Result<()> {
 }
 
 /// `bench assign`: exact against brute force on cost matrices of real plans.
-pub fn assign(threats: usize, sizes: &[(usize, usize)], seed: u64) -> anyhow::Result<()> {
-    use uavcoop::assignment::{BRUTE_FORCE_LIMIT, PairCost, Problem, brute_force_size, pattern_count, pattern_table, solve_brute, solve_exact};
+pub fn assign(threats: usize, sizes: &[(usize, usize)], seed: u64, table: &uavcoop::assignment::TableOptions) -> anyhow::Result<()> {
+    use uavcoop::assignment::{BRUTE_FORCE_LIMIT, PairCost, Problem, brute_force_size, pattern_table_within, solve_brute, solve_exact};
     for &(n, m) in sizes {
         let s = scenario(threats, n, m, seed)?;
         let (_, set, _) = plan_paths(&s)?;
@@ -218,13 +218,14 @@ pub fn assign(threats: usize, sizes: &[(usize, usize)], seed: u64) -> anyhow::Re
             let same = solve_brute(&p, BRUTE_FORCE_LIMIT)?.targets == solve_exact(&p)?.targets;
             line += &format!("   brute ({size} assignments) {:>10.3} ms   brute/exact {:>8.0}x   same: {same}", 1e3 * brute, brute / exact);
         }
-        let patterns = pattern_count(&p);
-        if patterns <= 20_000 {
-            let clock = Instant::now();
-            let rows = pattern_table(&p)?;
-            line += &format!("   pattern table ({} rows) {:.1} ms", rows.len(), 1e3 * clock.elapsed().as_secs_f64());
+        let clock = Instant::now();
+        let t = pattern_table_within(&p, table);
+        let ms = 1e3 * clock.elapsed().as_secs_f64();
+        line += &format!("   pattern table {ms:.1} ms: {} of {} candidate patterns done", t.candidates - t.missing, t.candidates);
+        if t.missing > 0 {
+            line += &format!(" ({} rows; {} not computed: {})", t.rows.len(), t.missing, t.reason.as_deref().unwrap_or(""));
         } else {
-            line += &format!("   pattern table: {patterns} patterns (refused above 20000)");
+            line += &format!(" ({} rows)", t.rows.len());
         }
         println!("{line}");
     }

@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand};
 use progress::Progress;
 use std::path::{Path, PathBuf};
 use uavcoop::assignment::{self, Solver};
-use uavcoop::decide::{Agent, MissionPlan, Targeting, plan_mission};
+use uavcoop::decide::{Agent, MissionPlan, PlanOptions, Targeting, plan_mission_with};
 use uavcoop::export::svg::{self, FigureOptions};
 use uavcoop::export::{self, json};
 use uavcoop::sim::{SimOptions, SimResult, simulate};
@@ -43,6 +43,10 @@ enum Command {
         /// Assignment solver.
         #[arg(long, default_value = "exact")]
         solver: SolverArg,
+        /// Time budget of the vehicle-pattern table (s; `inf`: none). Rows not computed in time
+        /// are listed as such; the optimum is never subject to it.
+        #[arg(long, value_name = "SECONDS", default_value_t = assignment::PATTERN_BUDGET_S, value_parser = parse_budget)]
+        pattern_budget: f64,
     },
     /// Plan the t = 0 decision → DIR/plan.json and the figures of the plan.
     Plan {
@@ -54,6 +58,10 @@ enum Command {
         /// Assignment solver.
         #[arg(long, default_value = "exact")]
         solver: SolverArg,
+        /// Time budget of the vehicle-pattern table (s; `inf`: none). Rows not computed in time
+        /// are listed as such; the optimum is never subject to it.
+        #[arg(long, value_name = "SECONDS", default_value_t = assignment::PATTERN_BUDGET_S, value_parser = parse_budget)]
+        pattern_budget: f64,
     },
     /// The objective of every vehicle pattern (paper Fig. 9) as a table on stdout.
     Assign {
@@ -62,6 +70,10 @@ enum Command {
         /// Assignment solver: exact, or brute (enumerates all M^N assignments; refused when large).
         #[arg(long, default_value = "exact")]
         solver: SolverArg,
+        /// Time budget of the vehicle-pattern table (s; `inf`: none). Rows not computed in time
+        /// are listed as such; the optimum is never subject to it.
+        #[arg(long, value_name = "SECONDS", default_value_t = assignment::PATTERN_BUDGET_S, value_parser = parse_budget)]
+        pattern_budget: f64,
     },
     /// Fly the mission: pop-up threats, replans, strikes, reassignments → sim.json, tracks.csv.
     Simulate {
@@ -146,6 +158,9 @@ enum BenchCommand {
         threats: usize,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Time budget of each pattern table (s).
+        #[arg(long, value_name = "SECONDS", default_value_t = assignment::PATTERN_BUDGET_S, value_parser = parse_budget)]
+        pattern_budget: f64,
     },
 }
 
@@ -197,15 +212,29 @@ pub fn main() -> i32 {
     }
 }
 
+/// `--pattern-budget`: seconds, `>= 0` (`inf` for none).
+fn parse_budget(v: &str) -> Result<f64, String> {
+    match v.parse::<f64>() {
+        Ok(x) if x >= 0.0 => Ok(x),
+        _ => Err(format!("--pattern-budget must be a number of seconds >= 0 (or inf), got {v:?}")),
+    }
+}
+
+/// The library's plan options from the command line's.
+fn plan_options(solver: Solver, pattern_budget: f64) -> PlanOptions {
+    PlanOptions { solver, patterns: assignment::TableOptions::with_budget_s(pattern_budget) }
+}
+
 fn run(cli: &Cli) -> Result<(), Failure> {
     let progress = Progress::new(cli.quiet);
     let figures = FigureOptions { heat_map: cli.heat_map, ..FigureOptions::default() };
     match &cli.command {
-        Command::Mission { scenario, out, solver } => {
+        Command::Mission { scenario, out, solver, pattern_budget } => {
             let s = load(scenario.as_deref())?;
             let solver = Solver::from(*solver);
             progress.stage("planning");
-            let plan = plan_mission(&s, solver).map_err(|e| Failure::Input(e.into()))?;
+            let opts = plan_options(solver, *pattern_budget);
+            let plan = plan_mission_with(&s, &opts).map_err(|e| Failure::Input(e.into()))?;
             progress.stage("simulating");
             let sim = simulate(&s, &SimOptions { solver, ..SimOptions::default() }).map_err(|e| Failure::Input(e.into()))?;
             progress.stage("rendering");
@@ -221,11 +250,11 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::Plan { scenario, out, solver } => {
+        Command::Plan { scenario, out, solver, pattern_budget } => {
             let s = load(scenario.as_deref())?;
             let solver = Solver::from(*solver);
             progress.stage("planning");
-            let plan = plan_mission(&s, solver).map_err(|e| Failure::Input(e.into()))?;
+            let plan = plan_mission_with(&s, &plan_options(solver, *pattern_budget)).map_err(|e| Failure::Input(e.into()))?;
             progress.stage("rendering");
             let files = plan_files(&plan, &figures);
             progress.stage("writing");
@@ -237,7 +266,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::Assign { scenario, solver } => {
+        Command::Assign { scenario, solver, pattern_budget } => {
             let s = load(scenario.as_deref())?;
             progress.stage("planning paths");
             let (mut planner, _, _) = uavcoop::plan::plan_paths(&s).map_err(|e| Failure::Input(e.into()))?;
@@ -249,13 +278,20 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                 .decide(&s, &agents, &targets, Targeting::Assign(solver))
                 .map_err(|e| Failure::Input(e.into()))?;
             let (problem, best) = d.assignment.as_ref().context("an assignment decision has an assignment")?;
-            let rows = match solver {
-                Solver::Exact => assignment::pattern_table(problem),
-                Solver::Brute => assignment::pattern_table_brute(problem, assignment::BRUTE_FORCE_LIMIT),
-            }
-            .map_err(|e| Failure::Input(e.into()))?;
+            let (rows, missing) = match solver {
+                Solver::Exact => {
+                    let t = assignment::pattern_table_within(problem, &plan_options(solver, *pattern_budget).patterns);
+                    let missing = t.missing_patterns();
+                    (t.rows, missing)
+                }
+                Solver::Brute => (
+                    assignment::pattern_table_brute(problem, assignment::BRUTE_FORCE_LIMIT)
+                        .map_err(|e| Failure::Input(e.into()))?,
+                    None,
+                ),
+            };
             progress.finish();
-            print!("{}", table::patterns(&s, &rows, best));
+            print!("{}", table::patterns(&s, &rows, missing.as_ref(), best));
             Ok(())
         }
         Command::Simulate { scenario, out, solver } => {
@@ -316,9 +352,13 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                 }
                 Ok(())
             }
-            BenchCommand::Assign { threats, seed } => {
-                let sizes = [(6, 4), (8, 5), (10, 4), (12, 4), (100, 10), (200, 10), (100, 20), (100, 30), (300, 30), (1000, 30), (2000, 30)];
-                bench::assign(threats, &sizes, seed).map_err(Failure::Internal)
+            BenchCommand::Assign { threats, seed, pattern_budget } => {
+                let sizes = [
+                    (6, 4), (8, 5), (10, 4), (12, 4), (12, 12), (14, 14), (16, 16), (30, 30), (50, 50), (100, 100),
+                    (100, 10), (200, 10), (100, 20), (100, 30), (300, 30), (1000, 30), (2000, 30),
+                ];
+                let opts = assignment::TableOptions::with_budget_s(pattern_budget);
+                bench::assign(threats, &sizes, seed, &opts).map_err(Failure::Internal)
             }
         },
     }
@@ -375,6 +415,10 @@ fn print_plan_summary(plan: &MissionPlan) {
         for id in &a.unassigned {
             println!("  {} reaches no target: left unassigned", s.uavs[d.agents[*id].uav].id);
         }
+    }
+    if let Some(m) = &plan.patterns_missing {
+        let computed = plan.patterns.as_ref().map_or(0, Vec::len);
+        println!("pattern table: {computed} rows computed, {} candidate patterns not computed ({})", m.count, m.reason);
     }
     let t = &plan.timings;
     println!(

@@ -168,6 +168,10 @@ pub struct AssignmentDoc {
     /// Why `patterns` is empty, when it was not computed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub patterns_note: Option<String>,
+    /// How many candidate patterns the table's time budget left out (listed in `patterns` as
+    /// not computed, up to a limit); absent when the table is complete.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub patterns_missing: Option<u128>,
 }
 
 /// One row of the per-pattern table.
@@ -175,10 +179,13 @@ pub struct AssignmentDoc {
 pub struct PatternDoc {
     /// Sorted counts, descending, e.g. `[4, 2]`.
     pub pattern: Vec<usize>,
-    /// Target id per UAV.
-    pub targets: Vec<Option<String>>,
-    /// Eq. 3 of that assignment.
-    pub objective: f64,
+    /// Target id per UAV; null when the row was not computed.
+    pub targets: Option<Vec<Option<String>>>,
+    /// Eq. 3 of that assignment; null when the row was not computed.
+    pub objective: Option<f64>,
+    /// Why the row was not computed (e.g. "time budget of 5 s exhausted"); absent when it was.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub not_computed: Option<String>,
 }
 
 /// One UAV's route (FORMATS.md `routes`).
@@ -217,12 +224,41 @@ fn ids(s: &Scenario, columns: &[usize], targets: &[Option<usize>]) -> Vec<Option
     targets.iter().map(|t| t.map(|c| s.targets[columns[c]].id.clone())).collect()
 }
 
+/// The computed rows and the listed missing ones, merged in table order.
+fn pattern_rows(
+    s: &Scenario,
+    d: &crate::decide::Decision,
+    rows: &[crate::assignment::PatternBest],
+    missing: Option<&crate::assignment::MissingPatterns>,
+) -> Vec<PatternDoc> {
+    let mut out: Vec<PatternDoc> = rows
+        .iter()
+        .map(|r| PatternDoc {
+            pattern: r.pattern.clone(),
+            targets: Some(ids(s, &d.targets, &r.targets)),
+            objective: Some(r.objective),
+            not_computed: None,
+        })
+        .collect();
+    if let Some(m) = missing {
+        out.extend(m.not_computed.iter().map(|pat| PatternDoc {
+            pattern: pat.clone(),
+            targets: None,
+            objective: None,
+            not_computed: Some(m.reason.clone()),
+        }));
+        out.sort_by(|a, b| crate::assignment::patterns::table_order(&a.pattern, &b.pattern));
+    }
+    out
+}
+
 impl AssignmentDoc {
     /// The assignment of a decision (with the pattern table of a t = 0 plan).
     pub fn new(
         s: &Scenario,
         d: &crate::decide::Decision,
         patterns: &Result<Vec<crate::assignment::PatternBest>, String>,
+        missing: Option<&crate::assignment::MissingPatterns>,
         solver: crate::assignment::Solver,
     ) -> Option<Self> {
         let (_, a) = d.assignment.as_ref()?;
@@ -237,11 +273,9 @@ impl AssignmentDoc {
             solver: solver.to_string(),
             unassigned: a.unassigned.iter().map(|&i| s.uavs[d.agents[i].uav].id.clone()).collect(),
             pattern: a.pattern.clone(),
-            patterns: rows
-                .iter()
-                .map(|r| PatternDoc { pattern: r.pattern.clone(), targets: ids(s, &d.targets, &r.targets), objective: r.objective })
-                .collect(),
+            patterns: pattern_rows(s, d, rows, missing),
             patterns_note: note,
+            patterns_missing: missing.map(|m| m.count),
         })
     }
 }
@@ -279,7 +313,7 @@ impl<'a> PlanDoc<'a> {
             triangulation: TriangulationDoc::new(tri, g),
             graph: GraphDoc::new(tri, g),
             costs: CostsDoc::new(&d.paths.costs),
-            assignment: AssignmentDoc::new(&p.scenario, d, &p.patterns, p.solver),
+            assignment: AssignmentDoc::new(&p.scenario, d, &p.patterns, p.patterns_missing.as_ref(), p.solver),
             timings: p.timings,
             routes: d.routes.iter().map(|r| RouteDoc::new(&p.scenario, r)).collect(),
         }
