@@ -332,8 +332,9 @@ enum Goal {
     Within(f64),
 }
 
-/// Search nodes between two looks at the clock.
-const CLOCK_EVERY: u32 = 64;
+/// Search nodes between two looks at the clock (a node costs up to about `N M^2` for its flow
+/// bound: 1 ms at 100 × 100).
+const CLOCK_EVERY: u32 = 16;
 
 /// Branch and bound over load vectors for one pattern at a time.
 struct PatternSolver<'p> {
@@ -433,7 +434,8 @@ impl<'p> PatternSolver<'p> {
     /// The row for `pattern` (non-increasing, valid).
     fn best(&mut self, pattern: &[usize]) -> RowOutcome {
         self.timed_out = false;
-        self.ticks = 0;
+        // Look at the clock at the first node of every row.
+        self.ticks = CLOCK_EVERY;
         self.values.clear();
         self.left.clear();
         for &v in pattern {
@@ -594,7 +596,7 @@ impl<'p> PatternSolver<'p> {
 
     fn out_of_time(&mut self) -> bool {
         self.ticks += 1;
-        if self.ticks >= CLOCK_EVERY {
+        if self.ticks > CLOCK_EVERY {
             self.ticks = 0;
             if self.deadline.is_some_and(|d| std::time::Instant::now() >= d) {
                 self.timed_out = true;

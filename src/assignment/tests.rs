@@ -375,3 +375,72 @@ fn root_incumbent_is_feasible_and_not_below_the_optimum() {
         }
     }
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::test_runner::Config {
+        cases: 160,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x9a77),
+        failure_persistence: None,
+        .. proptest::test_runner::Config::default()
+    })]
+
+    /// The fast table (flow-bounded rows, relaxed optima taken as leaves) equals the brute-force
+    /// table row for row: same patterns, same lexicographically smallest assignments, same
+    /// objectives, on random small instances with ties (grid costs), unreachable pairs and both
+    /// force readings; and a budgeted table without pressure is the same table, complete.
+    #[test]
+    fn pattern_table_equals_brute(seed in proptest::prelude::any::<u64>(), n in 1usize..=7, m in 1usize..=5, kind in 0u8..6) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let force_over = if kind % 2 == 0 { ForceOver::Assigned } else { ForceOver::All };
+        let p_unreach = [0.0, 0.25, 0.5][(kind / 2) as usize % 3];
+        let p = random_problem(&mut rng, n, m, force_over, p_unreach, kind >= 3);
+        let fast = pattern_table(&p).unwrap();
+        let slow = pattern_table_brute(&p, BRUTE_FORCE_LIMIT).unwrap();
+        proptest::prop_assert_eq!(&fast, &slow);
+        let t = pattern_table_within(&p, &TableOptions::default());
+        proptest::prop_assert_eq!(&t.rows, &slow);
+        proptest::prop_assert_eq!(t.missing, 0);
+        proptest::prop_assert!(t.reason.is_none() && t.not_computed.is_empty());
+    }
+}
+
+/// A zero budget computes no row and lists every candidate as not computed, in table order,
+/// with the reason; the count is the number of candidates.
+#[test]
+fn zero_budget_lists_every_pattern_as_missing() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x0b0d);
+    let p = random_problem(&mut rng, 8, 5, ForceOver::Assigned, 0.0, false);
+    let opts = TableOptions { budget: Some(std::time::Duration::ZERO), list_limit: 1000 };
+    let t = pattern_table_within(&p, &opts);
+    assert!(t.rows.is_empty());
+    assert_eq!(t.candidates, 18);
+    assert_eq!(t.missing, 18);
+    let mut all = Vec::new();
+    for_each_pattern(&p, |pat| all.push(pat.to_vec()));
+    assert_eq!(t.not_computed, all);
+    assert_eq!(t.reason.as_deref(), Some("time budget of 0 s exhausted"));
+    let m = t.missing_patterns().unwrap();
+    assert_eq!((m.count, m.not_computed.len()), (18, 18));
+}
+
+/// 100 UAVs over 100 targets: 190,569,292 candidate patterns. A budgeted table stops near its
+/// budget, lists at most the list limit and counts the rest; nothing is sized from the count.
+/// Its computed rows are those of single-row queries.
+#[test]
+fn huge_table_is_bounded_by_its_budget() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x100);
+    let p = random_problem(&mut rng, 100, 100, ForceOver::Assigned, 0.0, false);
+    assert_eq!(pattern_count(&p), 190_569_292);
+    let opts = TableOptions { budget: Some(std::time::Duration::from_millis(300)), list_limit: 500 };
+    let clock = std::time::Instant::now();
+    let t = pattern_table_within(&p, &opts);
+    // Generous: a chunk of rows may finish its current search step past the deadline.
+    assert!(clock.elapsed().as_secs_f64() < 10.0, "{:?}", clock.elapsed());
+    assert_eq!(t.candidates, 190_569_292);
+    assert_eq!(t.not_computed.len(), 500);
+    assert_eq!(t.missing + t.rows.len() as u128, t.candidates);
+    assert!(t.reason.as_deref().is_some_and(|r| r.contains("time budget")));
+    for r in t.rows.iter().take(3) {
+        assert_eq!(pattern_best(&p, &r.pattern).unwrap().as_ref(), Some(r));
+    }
+}
