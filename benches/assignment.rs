@@ -11,7 +11,8 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use uavcoop::assignment::{
-    PairCost, Problem, pattern_best, pattern_count, pattern_table, solve_brute, solve_exact,
+    PairCost, Problem, TableOptions, pattern_best, pattern_count, pattern_table, pattern_table_within, solve_brute,
+    solve_exact,
 };
 use uavcoop::generate::{GenerateParams, generate};
 use uavcoop::geom::Vec2;
@@ -73,8 +74,24 @@ fn pattern_table_small(b: divan::Bencher, nm: usize) {
     b.bench(|| pattern_table(divan::black_box(&p)));
 }
 
+/// N UAVs over N targets on real costs (issue 14: 16 × 16 took more than 60 s): the optimum,
+/// and the pattern table under the default 5 s budget (how many rows it completes is printed
+/// by `uavcoop bench assign`; 30 × 30 has 5 604 candidate patterns, 100 × 100 190 million).
+#[divan::bench(args = [16, 30, 50, 100], sample_count = 3, sample_size = 1)]
+fn real_square_optimum(b: divan::Bencher, n: usize) {
+    let p = real(n, n);
+    b.bench(|| solve_exact(divan::black_box(&p)));
+}
+
+/// See [`real_square_optimum`]: the table within its default budget.
+#[divan::bench(args = [16, 30, 50, 100], sample_count = 2, sample_size = 1)]
+fn real_square_table_budgeted(b: divan::Bencher, n: usize) {
+    let p = real(n, n);
+    b.bench(|| pattern_table_within(divan::black_box(&p), &TableOptions::default()));
+}
+
 /// At N = 100, M = 10 the table has 6 292 069 candidate patterns: only their count is
-/// computed (the table itself is refused, see `assignment::patterns`).
+/// computed here (the table itself runs under a budget, see `assignment::patterns`).
 #[divan::bench]
 fn pattern_count_n100_m10(b: divan::Bencher) {
     let p = random(100, 10, 1, ForceOver::Assigned);

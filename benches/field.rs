@@ -223,3 +223,39 @@ fn process_cpu_seconds() -> f64 {
     let ticks = |i: usize| fields.get(i - 3).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
     (ticks(14) + ticks(15)) / 100.0
 }
+
+/// Issue 14's threat-density sweep: `n` threats uniform at 300 m mean spacing (a square of
+/// side `300 sqrt(n)` m) or in the paper's 8 km × 6 km region, encoded `n * 10 + d` (`d = 0`:
+/// 300 m spacing, `1`: paper region); 20,000 query points in the same region, each timed
+/// sample one batch (1M threats used to sum every threat directly at every point).
+#[divan::bench(args = [100_000, 100_001, 1_000_000, 1_000_001], sample_count = 3, sample_size = 1)]
+fn density_costs(bencher: Bencher, nd: usize) {
+    let (t, q) = density_data(nd / 10, nd % 10 == 1);
+    let f = ThreatField::new(&t);
+    let mut out = vec![0.0; q.len()];
+    bencher.bench_local(|| f.costs(divan::black_box(&q), &mut out));
+}
+
+/// See [`density_costs`]: no-fly decisions at the generator's threshold (`no_fly_radius` of
+/// 0.25 of the mean spacing).
+#[divan::bench(args = [100_000, 100_001, 1_000_000, 1_000_001], sample_count = 3, sample_size = 1)]
+fn density_exceedance(bencher: Bencher, nd: usize) {
+    let (n, paper) = (nd / 10, nd % 10 == 1);
+    let (t, q) = density_data(n, paper);
+    let f = ThreatField::new(&t);
+    let (w, h) = if paper { (8000.0, 6000.0) } else { let s = 300.0 * (n as f64).sqrt(); (s, s) };
+    let spacing = (w * h / n as f64).sqrt();
+    let threshold = 1.0 / (0.25 * spacing).powi(4);
+    let mut out = vec![Exceedance::default(); q.len()];
+    bencher.bench_local(|| f.exceedance_batch(divan::black_box(&q), threshold, &mut out));
+}
+
+fn density_data(n: usize, paper: bool) -> (Vec<Threat>, Vec<Vec2>) {
+    let (w, h) = if paper { (8000.0, 6000.0) } else { let s = 300.0 * (n as f64).sqrt(); (s, s) };
+    let mut rng = ChaCha8Rng::seed_from_u64(14);
+    let t = (0..n)
+        .map(|_| Threat { position: Vec2::new(rng.random_range(0.0..w), rng.random_range(0.0..h)), strength: 1.0 })
+        .collect();
+    let q = (0..20_000).map(|_| Vec2::new(rng.random_range(0.0..w), rng.random_range(0.0..h))).collect();
+    (t, q)
+}

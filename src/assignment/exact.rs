@@ -77,12 +77,14 @@
 //! With `T = tie_threshold(f*)` the answer is the lexicographically smallest assignment with
 //! `f ≤ T`. An assignment using exactly the set `S` has `f ≥` the flow value of `S`, so every
 //! such assignment uses one of the recorded sets with flow value `≤ T`. For each of them the
-//! smallest is built UAV by UAV: for UAV `i` (prefix already fixed) try its reachable targets
-//! `j` below the current witness's choice in ascending order, each by restricting UAV `i` to `j`
-//! and solving the flow for `S` again (after a cheap bound check); the first `j` whose
+//! smallest is built UAV by UAV: for UAV `i` (prefix already fixed) first restrict UAV `i` to
+//! all its reachable targets below the current witness's choice at once and ask whether some
+//! assignment has `f ≤ T` (one oracle call; usually none has, and `i` keeps its choice). If one
+//! has, with `i` on `j0`, try the targets `j < j0` in ascending order, each by restricting UAV
+//! `i` to `j` and solving the flow for `S` again (after a cheap bound check); the first `j` whose
 //! restricted optimum has `f ≤ T` is the smallest feasible choice given the prefix and its flow
-//! solution becomes the witness; if none does, the witness's own choice is it. Then UAV `i` is
-//! fixed and the next UAV follows. By induction the result is the lexicographically smallest
+//! solution becomes the witness; if none does, `j0` is it. Then UAV `i` is fixed and the next
+//! UAV follows. By induction the result is the lexicographically smallest
 //! assignment using `S` with `f ≤ T`; the smallest over the recorded sets is the answer, the
 //! same rule brute force applies.
 //!
@@ -218,20 +220,31 @@ pub(crate) fn canonicalise(
 ) {
     let nt = p.n_targets();
     let mut saved = vec![0.0; nt];
+    let mut smaller: Vec<usize> = Vec::with_capacity(nt);
     for (q, &i) in active.iter().enumerate() {
         let row = i * nt..(i + 1) * nt;
         saved.copy_from_slice(&cost[row.clone()]);
-        for &j in p.reach(i) {
-            if j >= witness[q] {
-                break;
+        smaller.clear();
+        smaller.extend(p.reach(i).iter().copied().take_while(|&j| j < witness[q]).filter(|&j| saved[j] < f64::INFINITY));
+        if !smaller.is_empty() {
+            // One search over all the smaller targets at once: usually none of them qualifies,
+            // and that one search proves it. Otherwise the witness found names some `j0`; the
+            // smallest qualifying target is `j0` or one of the smaller targets below it.
+            let row_cost = &mut cost[row.clone()];
+            row_cost.fill(f64::INFINITY);
+            for &j in &smaller {
+                row_cost[j] = saved[j];
             }
-            if saved[j] == f64::INFINITY {
-                continue;
-            }
-            restrict(&mut cost[row.clone()], &saved, j);
             if let Some(w) = oracle(cost) {
+                let j0 = w[q];
                 *witness = w;
-                break;
+                for &j in smaller.iter().take_while(|&&j| j < j0) {
+                    restrict(&mut cost[row.clone()], &saved, j);
+                    if let Some(w) = oracle(cost) {
+                        *witness = w;
+                        break;
+                    }
+                }
             }
         }
         restrict(&mut cost[row.clone()], &saved, witness[q]);
