@@ -143,6 +143,46 @@ fn assign_prints_the_pattern_table_with_both_solvers() {
     }
 }
 
+/// `--pattern-budget 0`: no row of the table computed, every candidate listed as not computed
+/// with the reason and counted, in the CLI's table and in plan.json; the optimum is unaffected.
+/// A negative budget is refused with exit 2, naming the flag.
+#[test]
+fn pattern_budget_lists_rows_not_computed() {
+    let out = uavcoop().args(["assign", "--pattern-budget", "0"]).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text.lines().filter(|l| l.starts_with('(') && l.contains("not computed")).count(), 9, "{text}");
+    assert!(text.contains("9 of the vehicle patterns not computed: time budget of 0 s exhausted"), "{text}");
+    assert!(text.contains("optimum [2 2 2 2 1 1]"), "{text}");
+
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("out");
+    let out = uavcoop().args(["plan", "-q", "--pattern-budget", "0", "--out"]).arg(&dir).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let plan = read_json(&dir.join("plan.json"));
+    let a = &plan["assignment"];
+    assert_eq!(a["patterns_missing"], 9);
+    let rows = a["patterns"].as_array().unwrap();
+    assert_eq!(rows.len(), 9);
+    assert_eq!(rows[0]["pattern"], serde_json::json!([6]));
+    for r in rows {
+        assert!(r["objective"].is_null() && r["targets"].is_null(), "{r}");
+        assert_eq!(r["not_computed"], "time budget of 0 s exhausted");
+    }
+    assert!(a["objective"].is_number());
+
+    let full = tempfile::tempdir().unwrap();
+    let out = uavcoop().args(["plan", "-q", "--out"]).arg(full.path().join("o")).output().unwrap();
+    assert!(out.status.success());
+    let plan = read_json(&full.path().join("o/plan.json"));
+    assert!(plan["assignment"].get("patterns_missing").is_none());
+    assert!(plan["assignment"]["patterns"][0].get("not_computed").is_none());
+
+    let out = uavcoop().args(["assign", "--pattern-budget=-1"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--pattern-budget"));
+}
+
 /// Each bad file gets one clear message naming the field (and line), exit 2, and nothing written.
 #[test]
 fn bad_input_exits_2_and_writes_nothing() {
