@@ -218,6 +218,7 @@ pub fn generate(p: &GenerateParams) -> Result<Scenario, GenerateError> {
     });
     Ok(Scenario {
         name,
+        origin: None,
         region: Region { min: Vec2::ZERO, max: p.size },
         weights: Weights { alpha: 0.5, beta: 0.5 },
         planner: PlannerParams {

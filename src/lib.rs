@@ -6,13 +6,14 @@
 //!
 //! The pipeline, one module per stage (see ARCHITECTURE.md):
 //! [`scenario`] → [`field`] → [`triangulation`] → [`graph`] → [`search`] → [`plan`] →
-//! [`assignment`] → [`trajectory`] → [`sim`] → [`export`].
+//! [`assignment`] → [`trajectory`] → [`sim`] → [`export`]; [`geo`] maps local metres to WGS84.
 
 pub mod assignment;
 pub mod decide;
 pub mod export;
 pub mod field;
 pub mod generate;
+pub mod geo;
 pub mod geom;
 pub mod graph;
 pub mod plan;

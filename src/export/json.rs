@@ -2,6 +2,7 @@
 //!
 //! Field names here are an interface other programs read: they may be added to, never renamed.
 
+use crate::geo::{LatLon, Located, Projection};
 use crate::graph::{Graph, NodeKind};
 use crate::plan::{Costs, Timings};
 use crate::scenario::Scenario;
@@ -20,6 +21,9 @@ pub struct TriangulationDoc {
     pub triangles: Vec<[usize; 3]>,
     /// One no-fly flag per triangle.
     pub no_fly: Vec<bool>,
+    /// With a scenario origin: every vertex as `[lat, lon]` (degrees), in `vertices` order.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vertices_lat_lon: Option<Vec<LatLon>>,
 }
 
 impl TriangulationDoc {
@@ -30,7 +34,14 @@ impl TriangulationDoc {
             threat_vertex: (0..tri.num_vertices()).map(|i| tri.is_threat_vertex(i)).collect(),
             triangles: tri.triangles().collect(),
             no_fly: graph.no_fly.clone(),
+            vertices_lat_lon: None,
         }
+    }
+
+    /// Adds `vertices_lat_lon` when there is a projection.
+    pub fn locate(mut self, proj: Option<&Projection>) -> Self {
+        self.vertices_lat_lon = proj.map(|p| self.vertices.iter().map(|&v| p.to_geo(v.into())).collect());
+        self
     }
 }
 
@@ -52,6 +63,9 @@ pub struct NodeDoc {
     /// For a start or a target: the UAV's or target's index in scenario order.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub index: Option<usize>,
+    /// With a scenario origin: the position as `[lat, lon]` (degrees).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lat_lon: Option<LatLon>,
 }
 
 /// `graph`: nodes, edges `[from, to, weight]`, and the normalisers.
@@ -87,6 +101,7 @@ impl GraphDoc {
                         NodeKind::Start => Some(i - n_mid),
                         NodeKind::Target => Some(i - n_mid - g.num_starts()),
                     },
+                    lat_lon: None,
                 }
             })
             .collect();
@@ -96,6 +111,16 @@ impl GraphDoc {
             j_max: g.j_max,
             l_max: g.l_max,
         }
+    }
+
+    /// Adds every node's `lat_lon` when there is a projection.
+    pub fn locate(mut self, proj: Option<&Projection>) -> Self {
+        if let Some(p) = proj {
+            for n in &mut self.nodes {
+                n.lat_lon = Some(p.to_geo(n.position.into()));
+            }
+        }
+        self
     }
 }
 
@@ -188,10 +213,11 @@ pub struct RouteDoc<'a> {
     pub uav: &'a str,
     /// Target id.
     pub target: &'a str,
-    /// Waypoints: position, the Delaunay edge's endpoints, heading.
-    pub waypoints: &'a [crate::trajectory::Waypoint],
-    /// Trajectory pieces.
-    pub trajectory: &'a crate::trajectory::Trajectory,
+    /// Waypoints: position, the Delaunay edge's endpoints, heading (and `lat_lon` of the
+    /// position with a scenario origin).
+    pub waypoints: Located<'a, crate::trajectory::Waypoint>,
+    /// Trajectory pieces (and `lat_lon` of each piece's start with a scenario origin).
+    pub trajectory: Located<'a, crate::trajectory::Piece>,
     /// Trajectory quality: length, Dubins-chain ratio, constructions used.
     pub quality: &'a crate::trajectory::Quality,
     /// Keep-out figures: length in no-fly triangles and outside the path corridor.
@@ -201,11 +227,12 @@ pub struct RouteDoc<'a> {
 impl<'a> RouteDoc<'a> {
     /// The document of a route of scenario `s`.
     pub fn new(s: &'a Scenario, r: &'a crate::decide::Route) -> Self {
+        let proj = s.origin.map(Projection::new);
         RouteDoc {
             uav: &s.uavs[r.uav].id,
             target: &s.targets[r.target].id,
-            waypoints: &r.waypoints,
-            trajectory: &r.trajectory,
+            waypoints: Located::new(&r.waypoints, proj.as_ref(), |w| w.position),
+            trajectory: Located::new(r.trajectory.pieces(), proj.as_ref(), |p| p.start),
             quality: &r.quality,
             keep_out: &r.keep_out,
         }
@@ -273,11 +300,12 @@ impl<'a> PlanDoc<'a> {
         let tri = &p.planner.triangulation;
         let d = &p.decision;
         let g = &d.paths.graph;
+        let proj = p.scenario.origin.map(Projection::new);
         PlanDoc {
             scenario: &p.scenario,
             notes: scenario_notes(&p.scenario),
-            triangulation: TriangulationDoc::new(tri, g),
-            graph: GraphDoc::new(tri, g),
+            triangulation: TriangulationDoc::new(tri, g).locate(proj.as_ref()),
+            graph: GraphDoc::new(tri, g).locate(proj.as_ref()),
             costs: CostsDoc::new(&d.paths.costs),
             assignment: AssignmentDoc::new(&p.scenario, d, &p.patterns, p.solver),
             timings: p.timings,

@@ -1,13 +1,19 @@
-//! Outputs: the JSON documents of FORMATS.md, SVG figures, CSV tracks, and atomic file writing.
+//! Outputs: the JSON documents of FORMATS.md, SVG figures, CSV tracks, ground-station exports
+//! (GeoJSON, QGroundControl `.plan`, MAVLink WPL 110: [`ground`]), and atomic file writing.
 //!
 //! Every writer turns a finished plan or simulation into bytes; [`write_atomic`] is the one place
 //! bytes reach the disk, through a temporary file in the destination directory renamed into
 //! place, so a failed or refused run never leaves a partial file.
 
 pub mod csv;
+pub mod densify;
+pub mod geojson;
+pub mod ground;
 pub mod json;
+pub mod qgc;
 pub mod sim;
 pub mod svg;
+pub mod wpl;
 
 use std::io::Write;
 use std::path::Path;
@@ -32,11 +38,15 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 }
 
 /// Write several files atomically each, only after all of them have been produced in memory.
-/// Creates `dir` if needed.
+/// Creates `dir`, and the subdirectories that names like `qgc/U1.plan` need.
 pub fn write_all(dir: &Path, files: &[(String, Vec<u8>)]) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
     for (name, bytes) in files {
-        write_atomic(&dir.join(name), bytes)?;
+        let path = dir.join(name);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent)?;
+        }
+        write_atomic(&path, bytes)?;
     }
     Ok(())
 }

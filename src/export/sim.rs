@@ -5,6 +5,7 @@
 //! scenario order. Apart from `timings` and `compute_s`, the same result gives the same bytes.
 
 use super::json::{PlanDoc, RouteDoc, scenario_notes, to_bytes};
+use crate::geo::{LatLon, Located, Projection};
 use crate::geom::Vec2;
 use crate::scenario::{Scenario, Threat};
 use crate::sim::{DecisionRecord, EndStatus, EventKind, SimResult, UavFate};
@@ -30,6 +31,8 @@ struct UavStateDoc<'a> {
     position: Vec2,
     heading: f64,
     target: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    lat_lon: Option<LatLon>,
 }
 
 #[derive(Serialize)]
@@ -41,6 +44,12 @@ enum EventDoc<'a> {
         threat: Threat,
         by: Option<&'a str>,
         by_position: Option<Vec2>,
+        /// With a scenario origin: the threat's position as `[lat, lon]`.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        lat_lon: Option<LatLon>,
+        /// With a scenario origin: `by_position` as `[lat, lon]`.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        by_lat_lon: Option<LatLon>,
     },
     Replan {
         t: f64,
@@ -97,6 +106,9 @@ struct SimDoc<'a> {
     plan: PlanDoc<'a>,
     events: Vec<EventDoc<'a>>,
     tracks: Ordered<Vec<[f64; 4]>>,
+    /// With a scenario origin: every track sample as `[t, lat, lon]` (s, degrees), aligned with `tracks`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    tracks_lat_lon: Option<Ordered<Vec<[f64; 3]>>>,
     summary: SummaryDoc<'a>,
 }
 
@@ -111,7 +123,7 @@ pub const SIM_NOTES: [&str; 3] = [
 #[derive(Serialize)]
 struct DecisionDoc<'a> {
     /// Every threat known at that moment.
-    threats: &'a [Threat],
+    threats: Located<'a, Threat>,
     /// The targets still alive.
     targets: Vec<&'a str>,
     /// The flying UAVs' poses and targets.
@@ -125,9 +137,9 @@ struct DecisionDoc<'a> {
 }
 
 impl<'a> DecisionDoc<'a> {
-    fn new(s: &'a Scenario, r: &'a DecisionRecord) -> Self {
+    fn new(s: &'a Scenario, r: &'a DecisionRecord, proj: Option<&Projection>) -> Self {
         DecisionDoc {
-            threats: &r.threats,
+            threats: Located::new(&r.threats, proj, |t| t.position),
             targets: r.targets.iter().map(|&j| s.targets[j].id.as_str()).collect(),
             uavs: r
                 .uavs
@@ -137,6 +149,7 @@ impl<'a> DecisionDoc<'a> {
                     position: a.pose.position,
                     heading: a.pose.heading,
                     target: &s.targets[a.target].id,
+                    lat_lon: proj.map(|p| p.to_geo(a.pose.position)),
                 })
                 .collect(),
             routes: r.routes.iter().map(|x| RouteDoc::new(s, x)).collect(),
@@ -150,6 +163,8 @@ impl<'a> DecisionDoc<'a> {
 pub fn sim_json(r: &SimResult) -> Vec<u8> {
     let s = &r.scenario;
     let plan = PlanDoc::new(&r.initial);
+    let proj = s.origin.map(Projection::new);
+    let proj = proj.as_ref();
     let uid = |i: usize| s.uavs[i].id.as_str();
     let events = r
         .events
@@ -157,10 +172,16 @@ pub fn sim_json(r: &SimResult) -> Vec<u8> {
         .map(|e| {
             let t = e.t;
             match &e.kind {
-                EventKind::PopupDetected { popup, threat, by, by_position } => {
-                    EventDoc::PopupDetected { t, popup: *popup, threat: *threat, by: by.map(uid), by_position: *by_position }
-                }
-                EventKind::Replan(rec) => EventDoc::Replan { t, decision: DecisionDoc::new(s, rec) },
+                EventKind::PopupDetected { popup, threat, by, by_position } => EventDoc::PopupDetected {
+                    t,
+                    popup: *popup,
+                    threat: *threat,
+                    by: by.map(uid),
+                    by_position: *by_position,
+                    lat_lon: proj.map(|p| p.to_geo(threat.position)),
+                    by_lat_lon: proj.and_then(|p| by_position.map(|b| p.to_geo(b))),
+                },
+                EventKind::Replan(rec) => EventDoc::Replan { t, decision: DecisionDoc::new(s, rec, proj) },
                 EventKind::Strike { uav, target, effective } => {
                     EventDoc::Strike { t, uav: uid(*uav), target: &s.targets[*target].id, effective: *effective }
                 }
@@ -173,7 +194,7 @@ pub fn sim_json(r: &SimResult) -> Vec<u8> {
                         t,
                         assignment,
                         objective: objective.is_finite().then_some(*objective),
-                        decision: DecisionDoc::new(s, record),
+                        decision: DecisionDoc::new(s, record, proj),
                     }
                 }
                 EventKind::Hold { uav, target } => EventDoc::Hold { t, uav: uid(*uav), target: &s.targets[*target].id },
@@ -190,6 +211,18 @@ pub fn sim_json(r: &SimResult) -> Vec<u8> {
             })
             .collect(),
     );
+    let tracks_lat_lon = proj.map(|p| {
+        Ordered(
+            r.tracks
+                .iter()
+                .enumerate()
+                .map(|(i, tr)| {
+                    let ll = tr.iter().map(|x| p.to_geo(x.pose.position)).zip(tr);
+                    (s.uavs[i].id.clone(), ll.map(|(g, x)| [x.t, g.lat, g.lon]).collect())
+                })
+                .collect(),
+        )
+    });
     let sm = &r.summary;
     let per_uav = |v: &[f64]| Ordered(s.uavs.iter().zip(v).map(|(u, &x)| (u.id.clone(), x)).collect());
     let summary = SummaryDoc {
@@ -207,5 +240,5 @@ pub fn sim_json(r: &SimResult) -> Vec<u8> {
     };
     let mut notes = scenario_notes(s);
     notes.extend(SIM_NOTES.iter().map(|n| n.to_string()));
-    to_bytes(&SimDoc { scenario: s, notes, plan, events, tracks, summary })
+    to_bytes(&SimDoc { scenario: s, notes, plan, events, tracks, tracks_lat_lon, summary })
 }

@@ -16,12 +16,14 @@
 //! The user-facing rules (defaults, altitudes, headings) are documented on
 //! [`Scenario::validate`], which is public.
 
+mod geo;
 mod path;
 mod point;
 mod write;
 
 use super::{ForceOver, Popup, Reassign, Region, Scenario, Target, Threat, Uav, Weights};
 use super::{ALTITUDE_BASE, ALTITUDE_STEP, PlannerParams, SimParams};
+use crate::geo::{LatLon, Projection};
 use crate::geom::Vec2;
 use path::{FieldPath, line_of_offset, offset_of, path_at};
 use serde::Deserialize;
@@ -61,6 +63,8 @@ impl Format {
 pub struct RawScenario {
     /// Free-form name.
     pub name: Option<String>,
+    /// `[origin]`: the geographic frame (optional).
+    pub origin: Option<RawOrigin>,
     /// `[region]`.
     pub region: Option<RawRegion>,
     /// `[weights]`.
@@ -83,7 +87,19 @@ pub struct RawScenario {
     pub popup: Vec<RawPopup>,
 }
 
-/// `[region]` as written (m).
+/// `[origin]` as written: where local `(0, 0)` lies on WGS84.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "an [origin] table")]
+pub struct RawOrigin {
+    /// Latitude (degrees).
+    pub lat: Option<f64>,
+    /// Longitude (degrees).
+    pub lon: Option<f64>,
+    /// Altitude above mean sea level (m), default 0.
+    pub alt: Option<f64>,
+}
+
+/// `[region]` as written (m, or degrees with an origin).
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, expecting = "a [region] table")]
 pub struct RawRegion {
@@ -93,6 +109,12 @@ pub struct RawRegion {
     /// North-east corner (m).
     #[serde(default, deserialize_with = "point::option")]
     pub max: Option<Vec2>,
+    /// South-west corner of a latitude/longitude box, `[south, west]` (degrees).
+    #[serde(default, deserialize_with = "point::lat_lon")]
+    pub min_lat_lon: Option<LatLon>,
+    /// North-east corner of a latitude/longitude box, `[north, east]` (degrees).
+    #[serde(default, deserialize_with = "point::lat_lon")]
+    pub max_lat_lon: Option<LatLon>,
 }
 
 /// `[weights]` as written.
@@ -143,6 +165,9 @@ pub struct RawUav {
     /// Initial position (m).
     #[serde(default, deserialize_with = "point::option")]
     pub position: Option<Vec2>,
+    /// Position as `[lat, lon]` (degrees; needs an `[origin]`).
+    #[serde(default, deserialize_with = "point::lat_lon")]
+    pub lat_lon: Option<LatLon>,
     /// Initial heading (rad).
     pub heading: Option<f64>,
     /// Initial heading (degrees).
@@ -166,6 +191,9 @@ pub struct RawTarget {
     /// Position (m).
     #[serde(default, deserialize_with = "point::option")]
     pub position: Option<Vec2>,
+    /// Position as `[lat, lon]` (degrees; needs an `[origin]`).
+    #[serde(default, deserialize_with = "point::lat_lon")]
+    pub lat_lon: Option<LatLon>,
 }
 
 /// `[[threat]]` as written.
@@ -175,6 +203,9 @@ pub struct RawThreat {
     /// Position (m).
     #[serde(default, deserialize_with = "point::option")]
     pub position: Option<Vec2>,
+    /// Position as `[lat, lon]` (degrees; needs an `[origin]`).
+    #[serde(default, deserialize_with = "point::lat_lon")]
+    pub lat_lon: Option<LatLon>,
     /// Strength (default 1).
     pub strength: Option<f64>,
 }
@@ -186,6 +217,9 @@ pub struct RawPopup {
     /// Position (m).
     #[serde(default, deserialize_with = "point::option")]
     pub position: Option<Vec2>,
+    /// Position as `[lat, lon]` (degrees; needs an `[origin]`).
+    #[serde(default, deserialize_with = "point::lat_lon")]
+    pub lat_lon: Option<LatLon>,
     /// Strength (default 1).
     pub strength: Option<f64>,
     /// Detection time (s); absent or `null`: detected by sensor.
@@ -416,9 +450,17 @@ impl Scenario {
 fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
     let name = raw.name.clone().unwrap_or_else(|| DEFAULT_NAME.to_owned());
 
-    let region = match &raw.region {
-        None => DEFAULT_REGION,
-        Some(r) => {
+    let origin = geo::origin(raw.origin.as_ref())?;
+    let proj = origin.map(Projection::new);
+    let proj = proj.as_ref();
+    let geo_region = match &raw.region {
+        Some(r) => geo::region(r, proj)?,
+        None => None,
+    };
+    let region = match (&raw.region, geo_region) {
+        (_, Some(r)) => r,
+        (None, None) => DEFAULT_REGION,
+        (Some(r), None) => {
             let t = Loc::top("region");
             let min = r.min.ok_or_else(|| missing(t.at("min"), "give `min = [x, y]` (m)"))?;
             let max = r.max.ok_or_else(|| missing(t.at("max"), "give `max = [x, y]` (m)"))?;
@@ -434,6 +476,7 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
             Region { min, max }
         }
     };
+    geo::check_region_range(&region, proj, geo_region.is_some())?;
 
     let mut weights = Weights::default();
     if let Some(w) = &raw.weights {
@@ -495,7 +538,7 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
     for (i, u) in raw.uav.iter().enumerate() {
         let item = Loc::item("uav", i);
         let id = id(item, u.id.as_ref(), &mut seen)?;
-        let position = position(item, u.position, &region)?;
+        let position = position(item, geo::located(item, u.position, u.lat_lon, proj)?, &region)?;
         let heading = match (u.heading, u.heading_deg) {
             (Some(_), Some(d)) => {
                 return Err(bad(
@@ -558,7 +601,7 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
     for (j, t) in raw.target.iter().enumerate() {
         let item = Loc::item("target", j);
         let id = id(item, t.id.as_ref(), &mut seen)?;
-        let position = position(item, t.position, &region)?;
+        let position = position(item, geo::located(item, t.position, t.lat_lon, proj)?, &region)?;
         targets.push(Target { id, position });
     }
 
@@ -570,14 +613,14 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
     let mut threats = Vec::with_capacity(raw.threat.len());
     for (k, t) in raw.threat.iter().enumerate() {
         let item = Loc::item("threat", k);
-        let position = position(item, t.position, &region)?;
+        let position = position(item, geo::located(item, t.position, t.lat_lon, proj)?, &region)?;
         threats.push(Threat { position, strength: strength(item, t.strength)? });
     }
 
     let mut popups = Vec::with_capacity(raw.popup.len());
     for (k, t) in raw.popup.iter().enumerate() {
         let item = Loc::item("popup", k);
-        let position = position(item, t.position, &region)?;
+        let position = position(item, geo::located(item, t.position, t.lat_lon, proj)?, &region)?;
         let strength = strength(item, t.strength)?;
         let time = match t.time {
             Some(x) => Some(non_negative(item.at("time"), x, "s")?),
@@ -586,7 +629,7 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
         popups.push(Popup { position, strength, time });
     }
 
-    Ok(Scenario { name, region, weights, planner, simulation, uavs, targets, threats, popups, altitudes_assigned })
+    Ok(Scenario { name, origin, region, weights, planner, simulation, uavs, targets, threats, popups, altitudes_assigned })
 }
 
 /// Parse and validate a scenario from text.

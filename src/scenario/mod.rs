@@ -8,10 +8,12 @@
 //! `popup`), defaults filled and headings in radians: that is the `scenario` section of
 //! `plan.json` and `sim.json`.
 
+mod echo;
 mod load;
 
+pub use crate::geo::Origin;
 pub use load::{
-    DEFAULT_NAME, DEFAULT_REGION, Format, RawPopup, RawPlanner, RawRegion, RawScenario, RawSimulation,
+    DEFAULT_NAME, DEFAULT_REGION, Format, RawOrigin, RawPopup, RawPlanner, RawRegion, RawScenario, RawSimulation,
     RawTarget, RawThreat, RawUav, RawWeights, ScenarioError, load_file, load_str,
 };
 
@@ -20,10 +22,16 @@ use serde::{Deserialize, Serialize};
 
 /// A mission scenario, validated. Build one with [`load_str`] / [`load_file`] (or
 /// [`Scenario::validate`] from a [`RawScenario`]).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+///
+/// Positions are local metres; with an [`origin`](Self::origin), x is east and y north of it
+/// (SPEC §1) and the serialised scenario gives every position also as `lat_lon` (see `echo`).
+#[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
     /// Free-form name.
     pub name: String,
+    /// The geographic frame, when the file gave `[origin]`: local (0, 0) there, UAV altitudes
+    /// above its `alt`.
+    pub origin: Option<Origin>,
     /// The rectangular region of operation.
     pub region: Region,
     /// Gains of Eq. 2 and Eq. 3.
@@ -33,21 +41,16 @@ pub struct Scenario {
     /// Simulation parameters (SPEC §6).
     pub simulation: SimParams,
     /// The UAVs, in scenario order.
-    #[serde(rename = "uav")]
     pub uavs: Vec<Uav>,
     /// The targets, in scenario order.
-    #[serde(rename = "target")]
     pub targets: Vec<Target>,
     /// Threats known at t = 0, in scenario order.
-    #[serde(rename = "threat")]
     pub threats: Vec<Threat>,
     /// Pop-up threats, unknown at t = 0, in scenario order.
-    #[serde(rename = "popup")]
     pub popups: Vec<Popup>,
     /// True when the file gave no altitudes and distinct ones were assigned
     /// ([`ALTITUDE_BASE`] + [`ALTITUDE_STEP`] × index). Not part of the file format: outputs
     /// report it in their own `notes`.
-    #[serde(skip)]
     pub altitudes_assigned: bool,
 }
 

@@ -58,6 +58,12 @@ impl Scenario {
         // Writing to a String cannot fail: the `let _ =` discards an always-Ok result.
         let mut s = String::with_capacity(256 + 64 * (self.threats.len() + self.popups.len()));
         let _ = writeln!(s, "name = {}", string(&self.name));
+        if let Some(o) = &self.origin {
+            let _ = writeln!(s, "\n[origin]");
+            let _ = writeln!(s, "lat = {}  # degrees, WGS84", F(o.lat));
+            let _ = writeln!(s, "lon = {}  # degrees, WGS84", F(o.lon));
+            let _ = writeln!(s, "alt = {}  # m above mean sea level", F(o.alt));
+        }
         let _ = writeln!(s, "\n[region]");
         let _ = writeln!(s, "min = {}", P(self.region.min));
         let _ = writeln!(s, "max = {}", P(self.region.max));
