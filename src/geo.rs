@@ -265,7 +265,8 @@ mod tests {
     }
 
     /// Karney (2013), "Algorithms for geodesics", the worked direct example (Table 2):
-    /// φ1 = 40°, α1 = 30°, s12 = 10,000 km gives φ2 = 41.79331020506°, λ12 = 137.84520106289°.
+    /// φ1 = 40°, α1 = 30°, s12 = 10,000 km gives φ2 = 41.79331020506°, λ12 = 137.84490004377°
+    /// (the longitude on the auxiliary sphere, ω12 = 137.84520106289°, is not the answer).
     #[test]
     fn published_direct_example_karney_2013_table_2() {
         let p = proj(40.0, 0.0);
@@ -274,7 +275,7 @@ mod tests {
         let local = Vec2::new(s * az.sin(), s * az.cos());
         let ll = p.to_geo(local);
         assert!((ll.lat - 41.79331020506).abs() < 1e-10, "{ll:?}");
-        assert!((ll.lon - 137.84520106289).abs() < 1e-10, "{ll:?}");
+        assert!((ll.lon - 137.84490004377).abs() < 1e-10, "{ll:?}");
         assert!(p.to_local(ll).dist(local) < MM);
     }
 

@@ -1,6 +1,7 @@
 //! Command-line interface: raw flags → validated settings → library calls → files.
 
 mod bench;
+mod ground;
 mod progress;
 mod table;
 
@@ -11,6 +12,7 @@ use std::path::{Path, PathBuf};
 use uavcoop::assignment::{self, Solver};
 use uavcoop::decide::{Agent, MissionPlan, Targeting, plan_mission};
 use uavcoop::export::svg::{self, FigureOptions};
+use uavcoop::export::ground::ExportFormat;
 use uavcoop::export::{self, json};
 use uavcoop::sim::{SimOptions, SimResult, simulate};
 use uavcoop::scenario::{self, Format, Scenario, ScenarioError};
@@ -43,6 +45,11 @@ enum Command {
         /// Assignment solver.
         #[arg(long, default_value = "exact")]
         solver: SolverArg,
+        /// Also write ground-station files: geojson, qgc, wpl (comma-separated).
+        #[arg(long, value_delimiter = ',', value_parser = ground::parse_format, value_name = "FORMATS")]
+        export: Vec<ExportFormat>,
+        #[command(flatten)]
+        geo: ground::GeoFlags,
     },
     /// Plan the t = 0 decision → DIR/plan.json and the figures of the plan.
     Plan {
@@ -54,6 +61,11 @@ enum Command {
         /// Assignment solver.
         #[arg(long, default_value = "exact")]
         solver: SolverArg,
+        /// Also write ground-station files: geojson, qgc, wpl (comma-separated).
+        #[arg(long, value_delimiter = ',', value_parser = ground::parse_format, value_name = "FORMATS")]
+        export: Vec<ExportFormat>,
+        #[command(flatten)]
+        geo: ground::GeoFlags,
     },
     /// The objective of every vehicle pattern (paper Fig. 9) as a table on stdout.
     Assign {
@@ -98,6 +110,19 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Ground-station files of a plan.json or sim.json: GeoJSON, QGroundControl .plan, WPL 110.
+    Export {
+        /// The plan.json or sim.json to export.
+        result: PathBuf,
+        /// Formats: geojson, qgc, wpl (comma-separated).
+        #[arg(long, required = true, value_delimiter = ',', value_parser = ground::parse_format, value_name = "FORMATS")]
+        format: Vec<ExportFormat>,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        #[command(flatten)]
+        geo: ground::GeoFlags,
+    },
     /// Print benchmark figures (use a release build).
     Bench {
         #[command(subcommand)]
@@ -139,6 +164,20 @@ enum BenchCommand {
         seed: u64,
         #[arg(long)]
         sweep: bool,
+    },
+    /// Planning a generated mission (with an origin) against exporting its plan in all three
+    /// ground-station formats.
+    Export {
+        #[arg(long, default_value_t = 10_000)]
+        threats: usize,
+        #[arg(long, default_value_t = 50)]
+        uavs: usize,
+        #[arg(long, default_value_t = 10)]
+        targets: usize,
+        #[arg(long, default_value_t = 3)]
+        runs: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
     },
     /// Exact assignment against brute force on real plans' costs, and the pattern table.
     Assign {
@@ -201,7 +240,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
     let progress = Progress::new(cli.quiet);
     let figures = FigureOptions { heat_map: cli.heat_map, ..FigureOptions::default() };
     match &cli.command {
-        Command::Mission { scenario, out, solver } => {
+        Command::Mission { scenario, out, solver, export, geo } => {
             let s = load(scenario.as_deref())?;
             let solver = Solver::from(*solver);
             progress.stage("planning");
@@ -211,28 +250,32 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             progress.stage("rendering");
             let mut files = plan_files(&plan, &figures);
             files.extend(sim_files(&sim, &figures));
+            let exports = ground::extend(&mut files, export, geo)?;
             progress.stage("writing");
             write(out, &files)?;
             progress.finish();
             if !cli.quiet {
                 print_plan_summary(&plan);
                 print_sim_summary(&sim);
+                ground::print_reports(&exports, geo, plan.timings.total);
                 print_written(out, &files);
             }
             Ok(())
         }
-        Command::Plan { scenario, out, solver } => {
+        Command::Plan { scenario, out, solver, export, geo } => {
             let s = load(scenario.as_deref())?;
             let solver = Solver::from(*solver);
             progress.stage("planning");
             let plan = plan_mission(&s, solver).map_err(|e| Failure::Input(e.into()))?;
             progress.stage("rendering");
-            let files = plan_files(&plan, &figures);
+            let mut files = plan_files(&plan, &figures);
+            let exports = ground::extend(&mut files, export, geo)?;
             progress.stage("writing");
             write(out, &files)?;
             progress.finish();
             if !cli.quiet {
                 print_plan_summary(&plan);
+                ground::print_reports(&exports, geo, plan.timings.total);
                 print_written(out, &files);
             }
             Ok(())
@@ -293,6 +336,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
+        Command::Export { result, format, out, geo } => ground::run(result, format, out, geo, cli.quiet),
         Command::Bench { what } => match *what {
             BenchCommand::Plan { threats, uavs, targets, runs, seed } => {
                 bench::plan(threats, uavs, targets, runs.max(1), seed).map_err(Failure::Internal)
@@ -315,6 +359,9 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                     println!("{r}");
                 }
                 Ok(())
+            }
+            BenchCommand::Export { threats, uavs, targets, runs, seed } => {
+                ground::bench(threats, uavs, targets, runs, seed).map_err(Failure::Internal)
             }
             BenchCommand::Assign { threats, seed } => {
                 let sizes = [(6, 4), (8, 5), (10, 4), (12, 4), (100, 10), (200, 10), (100, 20), (100, 30), (300, 30), (1000, 30), (2000, 30)];

@@ -10,8 +10,9 @@
 
 use super::ground::{ALTITUDE_DECIMALS, GroundFormat, GroundMission, Source, round};
 use crate::geom::Vec2;
+use rayon::prelude::*;
 use serde::Serialize;
-use serde_json::{Value, json};
+use serde_json::Value;
 
 /// The GeoJSON writer.
 pub struct GeoJson;
@@ -28,11 +29,35 @@ enum Geometry {
 }
 
 #[derive(Serialize)]
-struct Feature {
+struct Feature<'a> {
     #[serde(rename = "type")]
     kind: &'static str,
     geometry: Geometry,
-    properties: Value,
+    properties: Props<'a>,
+}
+
+/// The properties of each kind of feature, `kind` first.
+#[derive(Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+enum Props<'a> {
+    Region { name: &'a str },
+    Threat { index: usize, strength: f64, popup: bool, #[serde(skip_serializing_if = "Option::is_none")] time: Option<f64> },
+    NoFly,
+    Target { id: &'a str },
+    UavStart { id: &'a str, speed: f64, altitude: f64, heading: f64 },
+    Route {
+        uav: &'a str,
+        target: &'a str,
+        length: f64,
+        constructions: &'a Value,
+        points: usize,
+        short_legs: usize,
+        min_leg: f64,
+        chord_tol: f64,
+    },
+    Waypoint { uav: &'a str, index: usize },
+    Track { uav: &'a str, times: &'a [f64] },
+    Event { event: &'a str, t: f64, uav: Option<&'a str>, target: Option<&'a str> },
 }
 
 #[derive(Serialize)]
@@ -40,7 +65,7 @@ struct Collection<'a> {
     #[serde(rename = "type")]
     kind: &'static str,
     name: &'a str,
-    features: Vec<Feature>,
+    features: Vec<Feature<'a>>,
 }
 
 /// Twice the signed area of a ring in (lon, lat) (degrees²): > 0 counter-clockwise.
@@ -48,7 +73,7 @@ pub fn signed_area2(ring: &[Position]) -> f64 {
     ring.iter().zip(ring.iter().cycle().skip(1)).map(|(a, b)| a[0] * b[1] - b[0] * a[1]).sum()
 }
 
-fn feature(geometry: Geometry, properties: Value) -> Feature {
+fn feature(geometry: Geometry, properties: Props<'_>) -> Feature<'_> {
     Feature { kind: "Feature", geometry, properties }
 }
 
@@ -75,45 +100,49 @@ impl GeoJson {
         let mut f = Vec::new();
         f.push(feature(
             Geometry::Polygon(vec![Self::ring(m, &s.region.corners(), ground)]),
-            json!({"kind": "region", "name": s.name}),
+            Props::Region { name: &s.name },
         ));
-        for (i, t) in s.threats.iter().enumerate() {
-            f.push(feature(
+        // The many ground features are projected in parallel; collecting keeps their order.
+        f.par_extend(s.threats.par_iter().enumerate().map(|(index, t)| {
+            feature(
                 Geometry::Point(Self::at(m, t.position, ground)),
-                json!({"kind": "threat", "index": i, "strength": t.strength, "popup": false}),
-            ));
-        }
-        for (i, t) in s.popups.iter().enumerate() {
-            f.push(feature(
+                Props::Threat { index, strength: t.strength, popup: false, time: None },
+            )
+        }));
+        f.extend(s.popups.iter().enumerate().map(|(index, t)| {
+            feature(
                 Geometry::Point(Self::at(m, t.position, ground)),
-                json!({"kind": "threat", "index": i, "strength": t.strength, "popup": true, "time": t.time}),
-            ));
-        }
-        for tri in &m.no_fly {
-            f.push(feature(Geometry::Polygon(vec![Self::ring(m, tri, ground)]), json!({"kind": "no_fly"})));
-        }
+                Props::Threat { index, strength: t.strength, popup: true, time: t.time },
+            )
+        }));
+        f.par_extend(m.no_fly.par_iter().map(|tri| feature(Geometry::Polygon(vec![Self::ring(m, tri, ground)]), Props::NoFly)));
         for t in &s.targets {
-            f.push(feature(Geometry::Point(Self::at(m, t.position, ground)), json!({"kind": "target", "id": t.id})));
+            f.push(feature(Geometry::Point(Self::at(m, t.position, ground)), Props::Target { id: &t.id }));
         }
         for (i, u) in s.uavs.iter().enumerate() {
             f.push(feature(
                 Geometry::Point(Self::at(m, u.position, m.flight_alt_msl(i))),
-                json!({"kind": "uav_start", "id": u.id, "speed": u.speed, "altitude": u.altitude, "heading": u.heading}),
+                Props::UavStart { id: &u.id, speed: u.speed, altitude: u.altitude, heading: u.heading },
             ));
         }
         for (r, st) in m.routes.iter().zip(m.stats()) {
             let alt = m.flight_alt_msl(r.uav);
-            let uav = &s.uavs[r.uav].id;
+            let uav = s.uavs[r.uav].id.as_str();
             f.push(feature(
-                Geometry::LineString(r.points.iter().map(|&p| Self::at(m, p, alt)).collect()),
-                json!({
-                    "kind": "route", "uav": uav, "target": s.targets[r.target].id, "length": r.length,
-                    "constructions": r.constructions, "points": st.points, "short_legs": st.short_legs,
-                    "min_leg": m.options.min_leg, "chord_tol": m.options.chord_tol,
-                }),
+                Geometry::LineString(r.points_lat_lon.iter().map(|g| [g.lon, g.lat, alt]).collect()),
+                Props::Route {
+                    uav,
+                    target: &s.targets[r.target].id,
+                    length: r.length,
+                    constructions: &r.constructions,
+                    points: st.points,
+                    short_legs: st.short_legs,
+                    min_leg: m.options.min_leg,
+                    chord_tol: m.options.chord_tol,
+                },
             ));
-            for (k, &w) in r.waypoints.iter().enumerate() {
-                f.push(feature(Geometry::Point(Self::at(m, w, alt)), json!({"kind": "waypoint", "uav": uav, "index": k})));
+            for (index, &w) in r.waypoints.iter().enumerate() {
+                f.push(feature(Geometry::Point(Self::at(m, w, alt)), Props::Waypoint { uav, index }));
             }
         }
         for tr in &m.tracks {
@@ -122,17 +151,21 @@ impl GeoJson {
             }
             let alt = m.flight_alt_msl(tr.uav);
             f.push(feature(
-                Geometry::LineString(tr.points.iter().map(|&p| Self::at(m, p, alt)).collect()),
-                json!({"kind": "track", "uav": s.uavs[tr.uav].id, "times": tr.times}),
+                Geometry::LineString(tr.points.par_iter().map(|&p| Self::at(m, p, alt)).collect()),
+                Props::Track { uav: &s.uavs[tr.uav].id, times: &tr.times },
             ));
         }
         for e in &m.events {
             f.push(feature(
                 Geometry::Point(Self::at(m, e.position, ground)),
-                json!({"kind": "event", "event": e.kind, "t": e.t, "uav": e.uav, "target": e.target}),
+                Props::Event { event: &e.kind, t: e.t, uav: e.uav.as_deref(), target: e.target.as_deref() },
             ));
         }
-        super::json::to_bytes(&Collection { kind: "FeatureCollection", name: &s.name, features: f })
+        let mut out = Vec::with_capacity(160 * f.len() + 100 * m.routes.iter().map(|r| r.points.len()).sum::<usize>());
+        // Serialising plain structs, strings and numbers to memory cannot fail.
+        let _ = serde_json::to_writer_pretty(&mut out, &Collection { kind: "FeatureCollection", name: &s.name, features: f });
+        out.push(b'\n');
+        out
     }
 
     /// The file name for a mission of this source.

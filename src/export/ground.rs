@@ -13,6 +13,7 @@ use crate::geo::{GeoError, LatLon, Origin, Projection};
 use crate::geom::Vec2;
 use crate::scenario::{RawScenario, Scenario, ScenarioError};
 use crate::trajectory::Piece;
+use rayon::prelude::*;
 use serde::Deserialize;
 use std::collections::HashMap;
 
@@ -148,6 +149,8 @@ pub struct GroundRoute {
     pub waypoints: Vec<Vec2>,
     /// The densified trajectory (local m): start first, target last.
     pub points: Vec<Vec2>,
+    /// The same points in degrees, rounded to [`DEGREE_DECIMALS`].
+    pub points_lat_lon: Vec<LatLon>,
     /// Trajectory length (m).
     pub length: f64,
     /// Segments per construction, as plan.json gives them.
@@ -346,9 +349,12 @@ impl GroundMission {
                 pieces: r.trajectory,
                 waypoints: r.waypoints.iter().map(|w| Vec2::from(w.position)).collect(),
                 points,
+                points_lat_lon: Vec::new(),
                 constructions: r.quality.map(|q| q.constructions).unwrap_or(serde_json::Value::Null),
             });
         }
+        // Each point is projected once, for every format; routes in parallel (order kept).
+        routes.par_iter_mut().for_each(|r| r.points_lat_lon = r.points.iter().map(|&p| lat_lon(&proj, p)).collect());
         let tracks = match source {
             Source::Plan => Vec::new(),
             Source::Sim => scenario
@@ -400,8 +406,7 @@ impl GroundMission {
 
     /// A local point in degrees, rounded to [`DEGREE_DECIMALS`].
     pub fn lat_lon(&self, p: Vec2) -> LatLon {
-        let g = self.proj.to_geo(p);
-        LatLon::new(round(g.lat, DEGREE_DECIMALS), round(g.lon, DEGREE_DECIMALS))
+        lat_lon(&self.proj, p)
     }
 
     /// Altitude above mean sea level (m) of a UAV's flight level.
@@ -437,8 +442,7 @@ impl GroundMission {
             lon: 0.0,
             alt: 0.0,
         });
-        items.extend(r.points.iter().map(|&p| {
-            let g = self.lat_lon(p);
+        items.extend(r.points_lat_lon.iter().map(|&g| {
             MissionItem {
                 command: MAV_CMD_NAV_WAYPOINT,
                 frame: MAV_FRAME_GLOBAL_RELATIVE_ALT,
@@ -481,6 +485,12 @@ impl GroundMission {
             })
             .collect()
     }
+}
+
+/// A local point in degrees through `proj`, rounded to [`DEGREE_DECIMALS`].
+fn lat_lon(proj: &Projection, p: Vec2) -> LatLon {
+    let g = proj.to_geo(p);
+    LatLon::new(round(g.lat, DEGREE_DECIMALS), round(g.lon, DEGREE_DECIMALS))
 }
 
 /// One MAVLink mission item (the fields of a `.plan` SimpleItem and of a WPL row).

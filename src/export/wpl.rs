@@ -7,6 +7,7 @@
 //! follow from index 1. Coordinates have [`DEGREE_DECIMALS`] decimals.
 
 use super::ground::{DEGREE_DECIMALS, GroundFormat, GroundMission, GroundRoute, MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL};
+use rayon::prelude::*;
 use std::fmt::Write;
 
 /// The WPL 110 writer.
@@ -41,6 +42,7 @@ impl Wpl {
 
 impl GroundFormat for Wpl {
     fn files(&self, m: &GroundMission) -> Vec<(String, Vec<u8>)> {
-        m.routes.iter().zip(m.file_stems()).map(|(r, stem)| (format!("wpl/{stem}.waypoints"), Self::document(m, r))).collect()
+        let stems = m.file_stems();
+        m.routes.par_iter().zip(stems.par_iter()).map(|(r, stem)| (format!("wpl/{stem}.waypoints"), Self::document(m, r))).collect()
     }
 }
