@@ -60,14 +60,6 @@ enum Props<'a> {
     Event { event: &'a str, t: f64, uav: Option<&'a str>, target: Option<&'a str> },
 }
 
-#[derive(Serialize)]
-struct Collection<'a> {
-    #[serde(rename = "type")]
-    kind: &'static str,
-    name: &'a str,
-    features: Vec<Feature<'a>>,
-}
-
 /// Twice the signed area of a ring in (lon, lat) (degrees²): > 0 counter-clockwise.
 pub fn signed_area2(ring: &[Position]) -> f64 {
     ring.iter().zip(ring.iter().cycle().skip(1)).map(|(a, b)| a[0] * b[1] - b[0] * a[1]).sum()
@@ -161,10 +153,22 @@ impl GeoJson {
                 Props::Event { event: &e.kind, t: e.t, uav: e.uav.as_deref(), target: e.target.as_deref() },
             ));
         }
-        let mut out = Vec::with_capacity(160 * f.len() + 100 * m.routes.iter().map(|r| r.points.len()).sum::<usize>());
-        // Serialising plain structs, strings and numbers to memory cannot fail.
-        let _ = serde_json::to_writer_pretty(&mut out, &Collection { kind: "FeatureCollection", name: &s.name, features: f });
-        out.push(b'\n');
+        // One feature per line: readable, diff-friendly, and each line serialised in parallel.
+        let lines: Vec<Vec<u8>> = f
+            .par_iter()
+            .map(|feat| serde_json::to_vec(feat).expect("a feature of numbers and strings serialises"))
+            .collect();
+        let mut out = Vec::with_capacity(lines.iter().map(|l| l.len() + 2).sum::<usize>() + 128 + s.name.len());
+        out.extend_from_slice(b"{\"type\":\"FeatureCollection\",\"name\":");
+        out.extend(serde_json::to_vec(&s.name).expect("a string serialises"));
+        out.extend_from_slice(b",\"features\":[\n");
+        for (i, l) in lines.iter().enumerate() {
+            if i > 0 {
+                out.extend_from_slice(b",\n");
+            }
+            out.extend_from_slice(l);
+        }
+        out.extend_from_slice(b"\n]}\n");
         out
     }
 

@@ -37,6 +37,25 @@ pub const DEGREE_DECIMALS: i32 = 9;
 /// Altitudes are written rounded to this many decimals of a metre.
 pub const ALTITUDE_DECIMALS: i32 = 3;
 
+/// `x` written with exactly `d` decimals (`40.800000000` for `d = 9`), through integer
+/// arithmetic: the digits of `format!("{x:.d$}")` (up to the rounding of `x · 10^d` to an
+/// integer), several times faster on files of many thousand rows.
+pub(crate) fn write_fixed(out: &mut String, x: f64, d: u32) {
+    use std::fmt::Write;
+    let scale = 10u64.pow(d);
+    let n = (x * scale as f64).round();
+    if !(n.abs() < 9e15) {
+        let _ = write!(out, "{x:.*}", d as usize);
+        return;
+    }
+    let n = n as i64;
+    if n < 0 {
+        out.push('-');
+    }
+    let a = n.unsigned_abs();
+    let _ = write!(out, "{}.{:0w$}", a / scale, a % scale, w = d as usize);
+}
+
 /// `x` rounded to `d` decimals, for stable, readable output.
 pub(crate) fn round(x: f64, d: i32) -> f64 {
     let s = 10f64.powi(d);

@@ -13,7 +13,6 @@ use super::ground::{GroundFormat, GroundMission, GroundRoute, MAV_FRAME_GLOBAL_R
 use crate::geom::Vec2;
 use rayon::prelude::*;
 use serde::Serialize;
-use serde_json::value::RawValue;
 
 /// The QGroundControl plan writer.
 pub struct Qgc;
@@ -37,7 +36,7 @@ impl Qgc {
 
     /// The geofence, serialised once (compact) for every plan of the mission: with thousands of
     /// no-fly triangles it is most of each file.
-    fn geofence(m: &GroundMission) -> Box<RawValue> {
+    fn geofence(m: &GroundMission) -> String {
         #[derive(Serialize)]
         struct Polygon {
             inclusion: bool,
@@ -52,13 +51,12 @@ impl Qgc {
         }
         let mut polygons = vec![Polygon { inclusion: true, polygon: Self::polygon(m, &m.scenario.region.corners()), version: 1 }];
         polygons.extend(m.no_fly.iter().map(|t| Polygon { inclusion: false, polygon: Self::polygon(m, t), version: 1 }));
-        let text = serde_json::to_string(&Fence { circles: [], polygons, version: 2 }).expect("a fence serialises");
-        RawValue::from_string(text).expect("serde_json wrote valid JSON")
+        serde_json::to_string(&Fence { circles: [], polygons, version: 2 }).expect("a fence of numbers serialises")
     }
 
-    /// The plan of one route, with the mission's `geoFence` (from [`Qgc::geofence`]).
-    pub fn document(m: &GroundMission, r: &GroundRoute, fence: &RawValue) -> Vec<u8> {
-        let u = &m.scenario.uavs[r.uav];
+    /// The plan of one route, with the mission's `geoFence` (from [`Qgc::geofence`]): keys in
+    /// QGroundControl's (sorted) order, one mission item per line.
+    pub fn document(m: &GroundMission, r: &GroundRoute, fence: &str) -> Vec<u8> {
         /// A `SimpleItem`, keys in QGroundControl's order; the altitude keys only on an item
         /// with a position.
         #[derive(Serialize)]
@@ -78,76 +76,40 @@ impl Qgc {
             #[serde(rename = "type")]
             kind: &'static str,
         }
-        let items: Vec<Item> = m
-            .mission_items(r)
-            .iter()
-            .enumerate()
-            .map(|(i, it)| {
-                let positioned = it.frame == MAV_FRAME_GLOBAL_RELATIVE_ALT;
-                Item {
-                    AMSLAltAboveTerrain: positioned.then_some(None),
-                    Altitude: positioned.then_some(it.alt),
-                    AltitudeMode: positioned.then_some(ALTITUDE_MODE_RELATIVE),
-                    autoContinue: true,
-                    command: it.command,
-                    doJumpId: i + 1,
-                    frame: it.frame,
-                    params: [it.params[0], it.params[1], it.params[2], it.params[3], it.lat, it.lon, it.alt],
-                    kind: "SimpleItem",
-                }
-            })
-            .collect();
-        let items_len = items.len();
+        let u = &m.scenario.uavs[r.uav];
+        let num = |x: f64| serde_json::to_string(&x).expect("a number serialises");
+        let items = m.mission_items(r);
         let (home, home_alt) = m.home(r);
-        // Keys in QGroundControl's (sorted) order; the fence is spliced in as written once.
-        #[derive(Serialize)]
-        #[serde(rename_all = "camelCase")]
-        struct Mission {
-            cruise_speed: f64,
-            firmware_type: u8,
-            global_plan_altitude_mode: u8,
-            hover_speed: f64,
-            items: Vec<Item>,
-            planned_home_position: [f64; 3],
-            vehicle_type: u8,
-            version: u8,
+        let mut out = Vec::with_capacity(fence.len() + 400 * (items.len() + 2));
+        let mut put = |s: &str| out.extend_from_slice(s.as_bytes());
+        put("{\n  \"fileType\": \"Plan\",\n  \"geoFence\": ");
+        put(fence);
+        put(",\n  \"groundStation\": \"uavcoop\",\n  \"mission\": {\n");
+        put(&format!("    \"cruiseSpeed\": {},\n", num(u.speed)));
+        put(&format!("    \"firmwareType\": {},\n", m.options.firmware.mav_autopilot()));
+        put(&format!("    \"globalPlanAltitudeMode\": {ALTITUDE_MODE_RELATIVE},\n"));
+        put(&format!("    \"hoverSpeed\": {},\n", num(u.speed)));
+        put("    \"items\": [\n");
+        for (i, it) in items.iter().enumerate() {
+            let positioned = it.frame == MAV_FRAME_GLOBAL_RELATIVE_ALT;
+            let item = Item {
+                AMSLAltAboveTerrain: positioned.then_some(None),
+                Altitude: positioned.then_some(it.alt),
+                AltitudeMode: positioned.then_some(ALTITUDE_MODE_RELATIVE),
+                autoContinue: true,
+                command: it.command,
+                doJumpId: i + 1,
+                frame: it.frame,
+                params: [it.params[0], it.params[1], it.params[2], it.params[3], it.lat, it.lon, it.alt],
+                kind: "SimpleItem",
+            };
+            put(if i == 0 { "      " } else { ",\n      " });
+            put(&serde_json::to_string(&item).expect("an item of numbers serialises"));
         }
-        #[derive(Serialize)]
-        struct Rally {
-            points: [(); 0],
-            version: u8,
-        }
-        #[derive(Serialize)]
-        #[serde(rename_all = "camelCase")]
-        struct PlanFile<'a> {
-            file_type: &'static str,
-            geo_fence: &'a RawValue,
-            ground_station: &'static str,
-            mission: Mission,
-            rally_points: Rally,
-            version: u8,
-        }
-        let doc = PlanFile {
-            file_type: "Plan",
-            geo_fence: fence,
-            ground_station: "uavcoop",
-            mission: Mission {
-                cruise_speed: u.speed,
-                firmware_type: m.options.firmware.mav_autopilot(),
-                global_plan_altitude_mode: ALTITUDE_MODE_RELATIVE,
-                hover_speed: u.speed,
-                items,
-                planned_home_position: [home.lat, home.lon, home_alt],
-                vehicle_type: VEHICLE_FIXED_WING,
-                version: 2,
-            },
-            rally_points: Rally { points: [], version: 2 },
-            version: 1,
-        };
-        let mut out = Vec::with_capacity(fence.get().len() + 512 * (items_len + 4));
-        // Serialising plain structs, strings and numbers to memory cannot fail.
-        let _ = serde_json::to_writer_pretty(&mut out, &doc);
-        out.push(b'\n');
+        put("\n    ],\n");
+        put(&format!("    \"plannedHomePosition\": [{}, {}, {}],\n", num(home.lat), num(home.lon), num(home_alt)));
+        put(&format!("    \"vehicleType\": {VEHICLE_FIXED_WING},\n    \"version\": 2\n  }},\n"));
+        put("  \"rallyPoints\": {\"points\": [], \"version\": 2},\n  \"version\": 1\n}\n");
         out
     }
 }
