@@ -59,7 +59,8 @@ fn paper_mission_writes_every_output() {
     assert!(kinds.contains(&"popup_detected") && kinds.contains(&"replan"), "{kinds:?}");
     assert_eq!(sim["summary"]["status"], "completed");
     let csv = std::fs::read_to_string(out.join("tracks.csv")).unwrap();
-    assert!(csv.starts_with("uav,t,x,y,heading\n"));
+    // The paper mission has an origin: tracks.csv gains lat,lon.
+    assert!(csv.starts_with("uav,t,x,y,heading,lat,lon\n"), "{}", &csv[..80]);
 }
 
 #[test]

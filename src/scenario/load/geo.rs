@@ -118,7 +118,8 @@ pub(super) fn region(r: &RawRegion, proj: Option<&Projection>) -> Result<Option<
         min = Vec2::new(min.x.min(p.x), min.y.min(p.y));
         max = Vec2::new(max.x.max(p.x), max.y.max(p.y));
     }
-    Ok(Some(Region { min, max }))
+    // `+ 0.0` writes a -0 (a corner due north or east of the origin) as 0.
+    Ok(Some(Region { min: Vec2::new(min.x + 0.0, min.y + 0.0), max: Vec2::new(max.x + 0.0, max.y + 0.0) }))
 }
 
 /// With an origin, every corner of the region must lie within the projection's range.
