@@ -170,7 +170,7 @@ fn export_refusals_exit_2_and_write_nothing() {
         (vec![plain.join("plan.json").display().to_string(), "--origin".into(), "47,8,x".into()], "--origin"),
         (vec![data("plan.json").display().to_string(), "--chord-tol".into(), "0".into()], "--chord-tol"),
         (vec![data("plan.json").display().to_string(), "--chord-tol".into(), "1e-9".into()], "larger --chord-tol"),
-        (vec![data("plan.json").display().to_string(), "--min-leg".into(), "-1".into()], "--min-leg"),
+        (vec![data("plan.json").display().to_string(), "--min-leg=-1".into()], "--min-leg"),
         (vec![data("small.toml").display().to_string()], "not a plan.json or sim.json"),
     ];
     for (args, needle) in cases {
@@ -221,7 +221,7 @@ fn scenario_refusals_name_the_field_and_the_line() {
         assert!(e.message.contains(needle), "{e}");
     }
     // The same refusal in JSON names the field.
-    let e = load_str(r#"{"uav": [{"id": "U1", "lat_lon": [47.4, 8.5], "speed": 1, "min_turn_radius": 1}], "target": []}"#, Format::Json).unwrap_err();
+    let e = load_str(r#"{"uav": [{"id": "U1", "lat_lon": [47.4, 8.5], "speed": 1, "min_turn_radius": 1}], "target": [{"id": "T1", "position": [1, 1]}]}"#, Format::Json).unwrap_err();
     assert_eq!(e.field.as_deref(), Some("uav[0].lat_lon"));
 }
 

@@ -42,6 +42,7 @@ async def import_all(paths):
     grpc = free_port(socket.SOCK_STREAM)
     beat = Heartbeat(udp)
     beat.start()
+    drone = None
     try:
         drone = System(port=grpc)
         await asyncio.wait_for(drone.connect(system_address=f"udpin://127.0.0.1:{udp}"), 60)
@@ -53,6 +54,8 @@ async def import_all(paths):
             results[p] = await drone.mission_raw.import_qgroundcontrol_mission(str(p))
         return results
     finally:
+        if drone is not None:
+            drone._stop_mavsdk_server()
         beat.stop.set()
         beat.join()
         beat.link.close()
