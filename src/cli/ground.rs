@@ -141,11 +141,16 @@ pub fn bench(threats: usize, uavs: usize, targets: usize, runs: usize, seed: u64
         v[v.len() / 2]
     };
     let (mut plan_t, mut json_t, mut read_t, mut fmt_t) = (Vec::new(), Vec::new(), Vec::new(), [Vec::new(), Vec::new(), Vec::new()]);
+    let mut memory_t = Vec::new();
     let (mut summary, mut json_len) = (String::new(), 0);
     for _ in 0..runs.max(1) {
         let clock = Instant::now();
         let plan = uavcoop::decide::plan_mission(&s, uavcoop::assignment::Solver::Exact)?;
         plan_t.push(clock.elapsed().as_secs_f64());
+        let clock = Instant::now();
+        let from_memory = GroundMission::from_plan(&plan, ExportOptions::default())?;
+        memory_t.push(clock.elapsed().as_secs_f64());
+        drop(from_memory);
         let clock = Instant::now();
         let json = uavcoop::export::json::to_bytes(&uavcoop::export::json::PlanDoc::new(&plan));
         json_t.push(clock.elapsed().as_secs_f64());
@@ -164,14 +169,17 @@ pub fn bench(threats: usize, uavs: usize, targets: usize, runs: usize, seed: u64
         let bytes: usize = out.iter().map(|(_, b)| b.len()).sum();
         summary = format!("{} routes, {points} points, {} no-fly triangles; {} files, {:.1} MB", m.routes.len(), m.no_fly.len(), out.len(), bytes as f64 / 1e6);
     }
-    let (plan_s, json_s, read_s) = (median(plan_t), median(json_t), median(read_t));
+    let (plan_s, json_s, read_s, memory_s) = (median(plan_t), median(json_t), median(read_t), median(memory_t));
     let [g, q, w] = fmt_t.map(median);
     println!("  planning (plan_mission)          {:>9.1} ms", 1e3 * plan_s);
     println!("  plan.json to memory              {:>9.1} ms   ({:.1} MB; not part of either figure)", 1e3 * json_s, json_len as f64 / 1e6);
     println!("  export: read plan.json, densify  {:>9.1} ms", 1e3 * read_s);
     println!("  export: GeoJSON / QGC / WPL      {:>9.1} / {:.1} / {:.1} ms   ({summary})", 1e3 * g, 1e3 * q, 1e3 * w);
     let export_s = read_s + g + q + w;
-    println!("  export total                     {:>9.1} ms   = {:.2} x planning", 1e3 * export_s, export_s / plan_s);
+    println!("  export total (uavcoop export)    {:>9.1} ms   = {:.2} x planning", 1e3 * export_s, export_s / plan_s);
+    println!("  plan --export: from memory       {:>9.1} ms   (instead of reading plan.json)", 1e3 * memory_s);
+    let in_run = memory_s + g + q + w;
+    println!("  export total (plan --export)     {:>9.1} ms   = {:.2} x planning", 1e3 * in_run, in_run / plan_s);
     Ok(())
 }
 
@@ -181,24 +189,29 @@ pub struct Report {
     seconds: f64,
 }
 
-/// Add the `--export` files of the JSON results among `files` (`plan.json`: every format;
-/// `sim.json`: its GeoJSON) to `files`. Nothing is written here.
-pub fn extend(files: &mut Vec<(String, Vec<u8>)>, formats: &[ExportFormat], flags: &GeoFlags) -> Result<Vec<Report>, Failure> {
+/// Add the `--export` files of `plan` (every format, made from the plan in memory: the same
+/// files as from its plan.json) and of the `sim.json` among `files` (its GeoJSON) to `files`.
+/// Nothing is written here.
+pub fn extend(
+    files: &mut Vec<(String, Vec<u8>)>,
+    plan: &uavcoop::decide::MissionPlan,
+    formats: &[ExportFormat],
+    flags: &GeoFlags,
+) -> Result<Vec<Report>, Failure> {
     if formats.is_empty() {
         return Ok(Vec::new());
     }
     let options = flags.options()?;
     let mut reports = Vec::new();
-    let mut added = Vec::new();
+    let clock = Instant::now();
+    let mission = GroundMission::from_plan(plan, options).map_err(|e| Failure::Input(anyhow::anyhow!("plan.json: {e}")))?;
+    let mut added = export_files(&mission, formats);
+    reports.push(Report { mission, seconds: clock.elapsed().as_secs_f64() });
     for (name, bytes) in files.iter() {
-        let wanted: Vec<ExportFormat> = match name.as_str() {
-            "plan.json" => formats.to_vec(),
-            "sim.json" => formats.iter().copied().filter(|&f| f == ExportFormat::GeoJson).collect(),
-            _ => continue,
-        };
-        if wanted.is_empty() {
+        if name != "sim.json" || !formats.contains(&ExportFormat::GeoJson) {
             continue;
         }
+        let wanted = [ExportFormat::GeoJson];
         let clock = Instant::now();
         let (mission, more) = self::files(name, bytes, &wanted, options)?;
         reports.push(Report { mission, seconds: clock.elapsed().as_secs_f64() });

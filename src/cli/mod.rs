@@ -250,7 +250,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             progress.stage("rendering");
             let mut files = plan_files(&plan, &figures);
             files.extend(sim_files(&sim, &figures));
-            let exports = ground::extend(&mut files, export, geo)?;
+            let exports = ground::extend(&mut files, &plan, export, geo)?;
             progress.stage("writing");
             write(out, &files)?;
             progress.finish();
@@ -269,7 +269,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             let plan = plan_mission(&s, solver).map_err(|e| Failure::Input(e.into()))?;
             progress.stage("rendering");
             let mut files = plan_files(&plan, &figures);
-            let exports = ground::extend(&mut files, export, geo)?;
+            let exports = ground::extend(&mut files, &plan, export, geo)?;
             progress.stage("writing");
             write(out, &files)?;
             progress.finish();

@@ -318,7 +318,47 @@ impl GroundMission {
     /// naming an unknown UAV or target, a trajectory the chord tolerance cannot densify.
     pub fn from_json(text: &str, options: ExportOptions) -> Result<GroundMission, ExportError> {
         let doc: ResultIn = serde_json::from_str(text)?;
-        let mut scenario = Scenario::validate(doc.scenario)?;
+        let scenario = Scenario::validate(doc.scenario)?;
+        let (source, tri, routes_in) = match doc.plan {
+            Some(plan) => (Source::Sim, plan.triangulation, plan.routes),
+            None => (Source::Plan, doc.triangulation, doc.routes.unwrap_or_default()),
+        };
+        Self::build(source, scenario, tri, routes_in, &doc.tracks, &doc.events, options)
+    }
+
+    /// The same mission as [`from_json`](Self::from_json) of the plan's `plan.json`, from the
+    /// plan in memory (what `plan --export` does: no need to parse what was just written). The
+    /// JSON round trip is exact, so both give the same files.
+    pub fn from_plan(plan: &crate::decide::MissionPlan, options: ExportOptions) -> Result<GroundMission, ExportError> {
+        let s = &plan.scenario;
+        let d = &plan.decision;
+        let t = super::json::TriangulationDoc::new(&plan.planner.triangulation, &d.paths.graph);
+        let tri = TriangulationIn { vertices: t.vertices, triangles: t.triangles, no_fly: t.no_fly };
+        let routes = d
+            .routes
+            .iter()
+            .map(|r| RouteIn {
+                uav: s.uavs[r.uav].id.clone(),
+                target: s.targets[r.target].id.clone(),
+                waypoints: r.waypoints.iter().map(|w| WaypointIn { position: w.position.into() }).collect(),
+                trajectory: r.trajectory.pieces().to_vec(),
+                quality: Some(QualityIn {
+                    constructions: serde_json::to_value(r.quality.constructions).unwrap_or(serde_json::Value::Null),
+                }),
+            })
+            .collect();
+        Self::build(Source::Plan, s.clone(), Some(tri), routes, &HashMap::new(), &[], options)
+    }
+
+    fn build(
+        source: Source,
+        mut scenario: Scenario,
+        tri: Option<TriangulationIn>,
+        routes_in: Vec<RouteIn>,
+        doc_tracks: &HashMap<String, Vec<[f64; 4]>>,
+        doc_events: &[EventIn],
+        options: ExportOptions,
+    ) -> Result<GroundMission, ExportError> {
         if let Some(o) = options.origin {
             let o = o.check().map_err(|error| ExportError::Geo { what: "--origin".into(), error })?;
             scenario.origin = Some(o);
@@ -328,10 +368,6 @@ impl GroundMission {
         for c in scenario.region.corners() {
             proj.check_range(c).map_err(|error| ExportError::Geo { what: format!("region corner {c:?}"), error })?;
         }
-        let (source, tri, routes_in) = match doc.plan {
-            Some(plan) => (Source::Sim, plan.triangulation, plan.routes),
-            None => (Source::Plan, doc.triangulation, doc.routes.unwrap_or_default()),
-        };
         let no_fly = tri
             .map(|t| {
                 let v = |i: usize| t.vertices.get(i).copied().map(Vec2::from);
@@ -381,7 +417,7 @@ impl GroundMission {
                 .iter()
                 .enumerate()
                 .filter_map(|(uav, u)| {
-                    let samples = doc.tracks.get(&u.id)?;
+                    let samples = doc_tracks.get(&u.id)?;
                     Some(GroundTrack {
                         uav,
                         times: samples.iter().map(|s| s[0]).collect(),
@@ -391,7 +427,7 @@ impl GroundMission {
                 .collect(),
         };
         let mut events = Vec::new();
-        for e in &doc.events {
+        for e in doc_events {
             let target_at = |id: &Option<String>| {
                 id.as_deref().and_then(|id| target_index.get(id)).map(|&j| scenario.targets[j].position)
             };
