@@ -2,6 +2,7 @@
 
 mod bench;
 mod quality;
+mod ground;
 mod progress;
 mod table;
 
@@ -12,6 +13,7 @@ use std::path::{Path, PathBuf};
 use uavcoop::assignment::{self, Solver};
 use uavcoop::decide::{Agent, MissionPlan, PlanOptions, Targeting, plan_mission_with};
 use uavcoop::export::svg::{self, FigureOptions};
+use uavcoop::export::ground::ExportFormat;
 use uavcoop::export::{self, json};
 use uavcoop::sim::{SimOptions, SimResult, simulate};
 use uavcoop::scenario::{self, Format, Scenario, ScenarioError};
@@ -48,6 +50,11 @@ enum Command {
         /// are listed as such; the optimum is never subject to it.
         #[arg(long, value_name = "SECONDS", default_value_t = assignment::PATTERN_BUDGET_S, value_parser = parse_budget)]
         pattern_budget: f64,
+        /// Also write ground-station files: geojson, qgc, wpl (comma-separated).
+        #[arg(long, value_delimiter = ',', value_parser = ground::parse_format, value_name = "FORMATS")]
+        export: Vec<ExportFormat>,
+        #[command(flatten)]
+        geo: ground::GeoFlags,
     },
     /// Plan the t = 0 decision → DIR/plan.json and the figures of the plan.
     Plan {
@@ -63,6 +70,11 @@ enum Command {
         /// are listed as such; the optimum is never subject to it.
         #[arg(long, value_name = "SECONDS", default_value_t = assignment::PATTERN_BUDGET_S, value_parser = parse_budget)]
         pattern_budget: f64,
+        /// Also write ground-station files: geojson, qgc, wpl (comma-separated).
+        #[arg(long, value_delimiter = ',', value_parser = ground::parse_format, value_name = "FORMATS")]
+        export: Vec<ExportFormat>,
+        #[command(flatten)]
+        geo: ground::GeoFlags,
     },
     /// The objective of every vehicle pattern (paper Fig. 9) as a table on stdout.
     Assign {
@@ -110,6 +122,19 @@ enum Command {
         /// Output file; default: standard output.
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// Ground-station files of a plan.json or sim.json: GeoJSON, QGroundControl .plan, WPL 110.
+    Export {
+        /// The plan.json or sim.json to export.
+        result: PathBuf,
+        /// Formats: geojson, qgc, wpl (comma-separated).
+        #[arg(long, required = true, value_delimiter = ',', value_parser = ground::parse_format, value_name = "FORMATS")]
+        format: Vec<ExportFormat>,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        #[command(flatten)]
+        geo: ground::GeoFlags,
     },
     /// Print benchmark figures (use a release build).
     Bench {
@@ -162,6 +187,20 @@ enum BenchCommand {
         seed: u64,
         #[arg(long)]
         sweep: bool,
+    },
+    /// Planning a generated mission (with an origin) against exporting its plan in all three
+    /// ground-station formats.
+    Export {
+        #[arg(long, default_value_t = 10_000)]
+        threats: usize,
+        #[arg(long, default_value_t = 50)]
+        uavs: usize,
+        #[arg(long, default_value_t = 10)]
+        targets: usize,
+        #[arg(long, default_value_t = 3)]
+        runs: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
     },
     /// Exact assignment against brute force on real plans' costs, and the pattern table.
     Assign {
@@ -262,7 +301,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
     let progress = Progress::new(cli.quiet);
     let figures = FigureOptions { heat_map: cli.heat_map, ..FigureOptions::default() };
     match &cli.command {
-        Command::Mission { scenario, out, solver, pattern_budget } => {
+        Command::Mission { scenario, out, solver, pattern_budget, export, geo } => {
             let s = load(scenario.as_deref())?;
             let solver = Solver::from(*solver);
             progress.stage("planning");
@@ -274,29 +313,33 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             progress.stage("rendering");
             let mut files = plan_files(&plan, &figures);
             files.extend(sim_files(&sim, &figures));
+            let exports = ground::extend(&mut files, &plan, export, geo)?;
             progress.stage("writing");
             write(out, &files)?;
             progress.finish();
             if !cli.quiet {
                 print_plan_summary(&plan);
                 print_sim_summary(&sim);
+                ground::print_reports(&exports, geo, plan.timings.total);
                 print_written(out, &files);
             }
             Ok(())
         }
-        Command::Plan { scenario, out, solver, pattern_budget } => {
+        Command::Plan { scenario, out, solver, pattern_budget, export, geo } => {
             let s = load(scenario.as_deref())?;
             let solver = Solver::from(*solver);
             progress.stage("planning");
             let plan = plan_mission_with(&s, &plan_options(solver, *pattern_budget)).map_err(decide_failure)?;
             warn(cli.quiet, uavcoop::decide::route_notes(&s, &plan.decision.routes, None));
             progress.stage("rendering");
-            let files = plan_files(&plan, &figures);
+            let mut files = plan_files(&plan, &figures);
+            let exports = ground::extend(&mut files, &plan, export, geo)?;
             progress.stage("writing");
             write(out, &files)?;
             progress.finish();
             if !cli.quiet {
                 print_plan_summary(&plan);
+                ground::print_reports(&exports, geo, plan.timings.total);
                 print_written(out, &files);
             }
             Ok(())
@@ -365,6 +408,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
+        Command::Export { result, format, out, geo } => ground::run(result, format, out, geo, cli.quiet),
         Command::Bench { what } => match *what {
             BenchCommand::Plan { threats, uavs, targets, runs, seed } => {
                 bench::plan(threats, uavs, targets, runs.max(1), seed).map_err(Failure::Internal)
@@ -390,6 +434,9 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                     println!("{r}");
                 }
                 Ok(())
+            }
+            BenchCommand::Export { threats, uavs, targets, runs, seed } => {
+                ground::bench(threats, uavs, targets, runs, seed).map_err(Failure::Internal)
             }
             BenchCommand::Assign { threats, seed, pattern_budget } => {
                 let sizes = [
