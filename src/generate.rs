@@ -35,7 +35,7 @@
 
 use crate::geom::Vec2;
 use crate::scenario::{
-    ALTITUDE_BASE, ALTITUDE_STEP, PlannerParams, Popup, Region, Scenario, SimParams, Target, Threat, Uav,
+    ALTITUDE_BASE, ALTITUDE_STEP, MAX_COORDINATE, MIN_COORDINATE, Short, PlannerParams, Popup, Region, Scenario, SimParams, Target, Threat, Uav,
     Weights,
 };
 use rand::{Rng, SeedableRng};
@@ -105,8 +105,12 @@ pub enum GenerateError {
     /// No targets asked for.
     #[error("targets = 0: a scenario needs at least one target")]
     NoTargets,
-    /// The region size is not finite and positive.
-    #[error("size = [{}, {}]: width and height must be finite and > 0 (m)", .0.x, .0.y)]
+    /// The region size is not finite, or not within [`MIN_COORDINATE`, `MAX_COORDINATE`] (a
+    /// scenario could not hold its corner).
+    #[error(
+        "size = [{}, {}]: width and height must be finite and between {} and {} (m)",
+        Short(.0.x), Short(.0.y), Short(MIN_COORDINATE), Short(MAX_COORDINATE)
+    )]
     BadSize(Vec2),
     /// The clustered fraction is outside `[0, 1]`.
     #[error("clustered = {0}: must be in [0, 1]")]
@@ -145,7 +149,9 @@ pub fn generate(p: &GenerateParams) -> Result<Scenario, GenerateError> {
         return Err(GenerateError::NoTargets);
     }
     let (w, h) = (p.size.x, p.size.y);
-    if !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0) {
+    // Every derived value (spacing, distances, coordinates) is then finite and representable.
+    let supported = |x: f64| (MIN_COORDINATE..=MAX_COORDINATE).contains(&x);
+    if !(supported(w) && supported(h)) {
         return Err(GenerateError::BadSize(p.size));
     }
     if !(0.0..=1.0).contains(&p.clustered) {
@@ -231,5 +237,6 @@ pub fn generate(p: &GenerateParams) -> Result<Scenario, GenerateError> {
         threats,
         popups,
         altitudes_assigned: false,
+        notes: Vec::new(),
     })
 }

@@ -57,7 +57,6 @@ fn fixture_loads_with_its_values() {
     assert_eq!(s.planner.safe_distance, 150.0);
     assert_eq!(s.planner.no_fly_radius, 250.0);
     assert_eq!(s.planner.force_over, ForceOver::All);
-    assert_eq!(s.simulation.dt, 0.25);
     assert_eq!(s.simulation.sample_dt, 2.0);
     assert_eq!(s.simulation.time_limit, 1800.0);
     assert_eq!(s.simulation.reassign, Reassign::None);
@@ -176,8 +175,13 @@ fn refuses_negative_popup_strength() {
 }
 
 #[test]
-fn refuses_non_positive_dt() {
-    refuse("dt = 0.25", "dt = 0.0", "simulation.dt");
+fn dt_is_accepted_and_noted_once() {
+    assert!(valid().notes.is_empty(), "the fixture gives no dt");
+    let s = load_str(&with("sample_dt = 2.0", "dt = 0.25\nsample_dt = 2.0"), Format::Toml).unwrap();
+    assert_eq!(s.notes, vec![uavcoop::scenario::DT_IGNORED_NOTE.to_string()]);
+    // Any number is accepted (it is not used); the rest of the scenario is unchanged.
+    let s0 = load_str(&with("sample_dt = 2.0", "dt = -1\nsample_dt = 2.0"), Format::Toml).unwrap();
+    assert_eq!(Scenario { notes: Vec::new(), ..s0 }, valid());
 }
 
 #[test]
@@ -323,7 +327,7 @@ fn refuses_unknown_fields_everywhere() {
     for (needle, new, field) in [
         ("speed = 31.0", "speeed = 31.0", "uav[1].speeed"),
         ("alpha = 0.6", "alpah = 0.6", "weights.alpah"),
-        ("dt = 0.25", "dt = 0.25\nstep = 1.0", "simulation.step"),
+        ("sample_dt = 2.0", "sample_dt = 2.0\nstep = 1.0", "simulation.step"),
         ("name = \"test-fixture\"", "name = \"test-fixture\"\nnmae = 1", "nmae"),
         ("time = 120.0", "tme = 120.0", "popup[0].tme"),
         ("strength = 1.5", "strenght = 1.5", "threat[0].strenght"),
@@ -458,7 +462,6 @@ fn defaults_of_omitted_tables() {
     assert_eq!(s.planner.safe_distance, 0.0);
     assert_eq!(s.planner.no_fly_radius, 0.0);
     assert_eq!(s.planner.force_over, ForceOver::Assigned);
-    assert_eq!(s.simulation.dt, 0.5);
     assert_eq!(s.simulation.sample_dt, 1.0);
     assert_eq!(s.simulation.time_limit, 3600.0);
     assert_eq!(s.simulation.reassign, Reassign::All);
@@ -495,7 +498,7 @@ fn defaults_of_single_keys_in_given_tables() {
     assert_eq!((s.weights.alpha, s.weights.beta), (0.9, 0.5));
     assert_eq!((s.planner.safe_distance, s.planner.no_fly_radius), (5.0, 0.0));
     assert_eq!(s.planner.force_over, ForceOver::Assigned);
-    assert_eq!(s.simulation.dt, 0.1);
+    assert_eq!(s.notes.len(), 1, "dt is noted as ignored");
     assert_eq!(s.simulation.sample_dt, 1.0);
     assert_eq!(s.simulation.time_limit, 3600.0);
     assert_eq!(s.simulation.hits_required, 1);
@@ -591,7 +594,7 @@ fn toml_round_trip_of_awkward_names_and_numbers() {
     let mut s = valid();
     s.name = "a \"quoted\" \\ name\twith\u{1} control\nand newline, ünïcödé".into();
     s.uavs[0].heading = 1e-300;
-    s.uavs[1].heading = -7.0e20;
+    s.uavs[1].heading = -PI;
     s.uavs[2].speed = 1e-7;
     s.threats[0].position = Vec2::new(1234.5678901234567, 1e-5);
     s.weights.alpha = 0.0;
@@ -605,7 +608,7 @@ proptest! {
     /// Arbitrary finite values survive both round trips bit for bit.
     #[test]
     fn round_trips_keep_every_bit(
-        heading in -10.0f64..10.0,
+        heading in -PI..=PI,
         x in 0.0f64..8000.0,
         y in 0.0f64..6000.0,
         speed in 1e-3f64..1e3,
@@ -802,4 +805,82 @@ fn json_accepts_nulls_and_degrees() {
     assert_eq!(s.popups[0].time, None);
     assert_eq!(s.popups[0].strength, 1.0);
     assert!(s.altitudes_assigned);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Issue 14: ranges, angles, one id namespace, JSON positions, hints.
+
+#[test]
+fn coordinates_outside_the_supported_range_are_refused_with_short_numbers() {
+    let e = refuse("position = [5000.0, 1500.0]", "position = [5e299, 1500.0]", "threat[0].position");
+    assert_eq!(
+        e.message,
+        "threat[0].position = [5e299, 1500]: coordinates must be 0 or of magnitude between 1e-30 and 1000000000 (m)"
+    );
+    let e = refuse("position = [5000.0, 1500.0]", "position = [1e-50, 1500.0]", "threat[0].position");
+    assert!(e.message.contains("[1e-50, 1500]"), "{e}");
+    let e = toml_err(&with("max = [8000.0, 6000.0]", "max = [2e9, 6000.0]"));
+    assert_eq!(e.field.as_deref(), Some("region.max"), "{e}");
+    // The bounds themselves are accepted.
+    let s = load_str(&with("max = [8000.0, 6000.0]", "max = [1e9, 6000.0]"), Format::Toml).unwrap();
+    assert_eq!(s.region.max.x, uavcoop::scenario::MAX_COORDINATE);
+}
+
+#[test]
+fn headings_are_reduced_at_validation() {
+    let deg = |d: &str| load_str(&with("heading_deg = 90.0", &format!("heading_deg = {d}")), Format::Toml).unwrap().uavs[0].heading;
+    assert_eq!(deg("1e20"), (-80f64).to_radians(), "1e20 mod 360 = 280");
+    assert_eq!(deg("-1e300"), deg(&format!("{}", -1e300f64 % 360.0)));
+    assert_eq!(deg("540"), PI);
+    assert_eq!(deg("-180"), PI);
+    let rad = |r: &str| load_str(&with("heading = 0.25", &format!("heading = {r}")), Format::Toml).unwrap().uavs[1].heading;
+    assert!((rad("7.0") - (7.0 - 2.0 * PI)).abs() < 1e-15);
+    assert!((-PI..=PI).contains(&rad("-999999.5")));
+    let e = refuse("heading = 0.25", "heading = 1e16", "uav[1].heading");
+    assert!(e.message.contains("1e16") && e.message.contains("heading_deg"), "{e}");
+    // What is echoed is what is used: the reduced value.
+    let s = load_str(&with("heading_deg = 90.0", "heading_deg = 450.0"), Format::Toml).unwrap();
+    assert_eq!(serde_json::to_value(&s).unwrap()["uav"][0]["heading"], serde_json::json!(90f64.to_radians()));
+}
+
+#[test]
+fn uav_and_target_ids_share_one_namespace() {
+    let first_uav = valid().uavs[0].id.clone();
+    let e = refuse("id = \"TA2\"", &format!("id = \"{first_uav}\""), "target[1].id");
+    assert!(e.message.contains("uav[0]") && e.message.contains("namespace"), "{e}");
+}
+
+#[test]
+fn json_errors_carry_path_line_and_column() {
+    let v = serde_json::to_value(valid()).unwrap();
+    let text = serde_json::to_string_pretty(&v).unwrap();
+    let speed = text.find("\"speed\": 32.0").expect("uav[2].speed in the pretty JSON");
+    let line = 1 + text[..speed].matches('\n').count();
+    let column = speed - text[..speed].rfind('\n').map_or(0, |i| i + 1) + 1;
+    for (new, why) in [("1e400", "number out of range"), ("\"32\"", "invalid type"), ("NaN", "expected value")] {
+        let e = load_str(&text.replacen("\"speed\": 32.0", &format!("\"speed\": {new}"), 1), Format::Json).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("uav[2].speed"), "{e}");
+        assert!(e.message.starts_with("uav[2].speed: ") && e.message.contains(why), "{e}");
+        assert_eq!(e.line, Some(line), "{e}");
+        assert!(e.column.is_some_and(|c| c > column), "{e}");
+    }
+    let e = load_str(&text.replacen("\"speed\": 32.0", "\"speed\": 32.0, \"speed\": 3.0", 1), Format::Json).unwrap_err();
+    assert!(e.message.contains("duplicate field") && e.field.as_deref() == Some("uav[2]"), "{e}");
+    assert_eq!(e.line, Some(line), "{e}");
+    // Validation refusals point at the key.
+    let e = load_str(&text.replacen("\"speed\": 32.0", "\"speed\": -3.0", 1), Format::Json).unwrap_err();
+    assert_eq!((e.line, e.column), (Some(line), Some(column)), "{e}");
+    assert_eq!(e.to_string(), format!("line {line}, column {column}: uav[2].speed = -3: must be > 0 (m/s)"));
+}
+
+#[test]
+fn single_bracket_array_tables_get_a_hint() {
+    for n in [1, 2] {
+        let e = toml_err(&VALID.replacen("[[uav]]", "[uav]", n));
+        assert!(e.message.contains("opens `[uav]`") && e.message.contains("`[[uav]]`"), "{e}");
+    }
+    let e = toml_err(&VALID.replacen("[[target]]", "[target]", 1));
+    assert!(e.message.contains("`[[target]]`"), "{e}");
+    // No hint where there is no such slip.
+    assert!(!toml_err(&with("speed = 31.0", "speed = 31.0.0")).message.contains("hint"));
 }

@@ -12,7 +12,7 @@ use uavcoop::assignment::{self, Solver};
 use uavcoop::decide::{Agent, MissionPlan, Targeting, plan_mission};
 use uavcoop::export::svg::{self, FigureOptions};
 use uavcoop::export::{self, json};
-use uavcoop::sim::{SimOptions, SimResult, simulate};
+use uavcoop::sim::{DEFAULT_MAX_RECORD_THREATS, DEFAULT_MAX_SAMPLES, SimOptions, SimProgress, SimResult, simulate_with_progress};
 use uavcoop::scenario::{self, Format, Scenario, ScenarioError};
 
 /// The paper's mission (SPEC §8), the default input of every command.
@@ -43,6 +43,14 @@ enum Command {
         /// Assignment solver.
         #[arg(long, default_value = "exact")]
         solver: SolverArg,
+        /// Most track samples the simulation may record (all UAVs together); a run that would
+        /// pass it is refused (exit 2).
+        #[arg(long, default_value_t = DEFAULT_MAX_SAMPLES)]
+        max_samples: u64,
+        /// Most threats the decision records of sim.json may list (each replan lists every
+        /// threat then known); a run that would pass it is refused (exit 2).
+        #[arg(long, default_value_t = DEFAULT_MAX_RECORD_THREATS)]
+        max_record_threats: u64,
     },
     /// Plan the t = 0 decision → DIR/plan.json and the figures of the plan.
     Plan {
@@ -73,6 +81,14 @@ enum Command {
         /// Assignment solver.
         #[arg(long, default_value = "exact")]
         solver: SolverArg,
+        /// Most track samples the simulation may record (all UAVs together); a run that would
+        /// pass it is refused (exit 2).
+        #[arg(long, default_value_t = DEFAULT_MAX_SAMPLES)]
+        max_samples: u64,
+        /// Most threats the decision records of sim.json may list (each replan lists every
+        /// threat then known); a run that would pass it is refused (exit 2).
+        #[arg(long, default_value_t = DEFAULT_MAX_RECORD_THREATS)]
+        max_record_threats: u64,
     },
     /// Write a random scenario (FORMATS.md structure, TOML; JSON when --out ends in .json).
     Generate {
@@ -201,13 +217,18 @@ fn run(cli: &Cli) -> Result<(), Failure> {
     let progress = Progress::new(cli.quiet);
     let figures = FigureOptions { heat_map: cli.heat_map, ..FigureOptions::default() };
     match &cli.command {
-        Command::Mission { scenario, out, solver } => {
-            let s = load(scenario.as_deref())?;
+        Command::Mission { scenario, out, solver, max_samples, max_record_threats } => {
+            check_out_dir(out)?;
+            let s = load(scenario.as_deref(), cli.quiet)?;
             let solver = Solver::from(*solver);
             progress.stage("planning");
             let plan = plan_mission(&s, solver).map_err(|e| Failure::Input(e.into()))?;
-            progress.stage("simulating");
-            let sim = simulate(&s, &SimOptions { solver, ..SimOptions::default() }).map_err(|e| Failure::Input(e.into()))?;
+            let sim = run_simulation(&s, &SimOptions {
+                solver,
+                max_samples: *max_samples,
+                max_record_threats: *max_record_threats,
+                ..SimOptions::default()
+            }, &progress)?;
             progress.stage("rendering");
             let mut files = plan_files(&plan, &figures);
             files.extend(sim_files(&sim, &figures));
@@ -222,7 +243,8 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             Ok(())
         }
         Command::Plan { scenario, out, solver } => {
-            let s = load(scenario.as_deref())?;
+            check_out_dir(out)?;
+            let s = load(scenario.as_deref(), cli.quiet)?;
             let solver = Solver::from(*solver);
             progress.stage("planning");
             let plan = plan_mission(&s, solver).map_err(|e| Failure::Input(e.into()))?;
@@ -238,7 +260,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             Ok(())
         }
         Command::Assign { scenario, solver } => {
-            let s = load(scenario.as_deref())?;
+            let s = load(scenario.as_deref(), cli.quiet)?;
             progress.stage("planning paths");
             let (mut planner, _, _) = uavcoop::plan::plan_paths(&s).map_err(|e| Failure::Input(e.into()))?;
             let agents = Agent::initial(&s);
@@ -258,11 +280,16 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             print!("{}", table::patterns(&s, &rows, best));
             Ok(())
         }
-        Command::Simulate { scenario, out, solver } => {
-            let s = load(scenario.as_deref())?;
+        Command::Simulate { scenario, out, solver, max_samples, max_record_threats } => {
+            check_out_dir(out)?;
+            let s = load(scenario.as_deref(), cli.quiet)?;
             let solver = Solver::from(*solver);
-            progress.stage("simulating");
-            let sim = simulate(&s, &SimOptions { solver, ..SimOptions::default() }).map_err(|e| Failure::Input(e.into()))?;
+            let sim = run_simulation(&s, &SimOptions {
+                solver,
+                max_samples: *max_samples,
+                max_record_threats: *max_record_threats,
+                ..SimOptions::default()
+            }, &progress)?;
             progress.stage("rendering");
             let files = sim_files(&sim, &figures);
             progress.stage("writing");
@@ -275,6 +302,9 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             Ok(())
         }
         Command::Generate { uavs, targets, threats, popups, seed, size, out } => {
+            if let Some(p) = out {
+                check_out_file(p)?;
+            }
             let params = uavcoop::generate::GenerateParams {
                 uavs: *uavs,
                 targets: *targets,
@@ -288,7 +318,8 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             let json = out.as_deref().is_some_and(|p| Format::from_path(p) == Format::Json);
             let text = if json { String::from_utf8(json::to_bytes(&s)).context("JSON is UTF-8")? } else { s.to_toml_string() };
             match out {
-                Some(p) => export::write_atomic(p, text.as_bytes()).with_context(|| format!("writing {}", p.display()))?,
+                Some(p) => export::write_atomic(p, text.as_bytes())
+                    .map_err(|e| Failure::Input(anyhow::anyhow!("--out {}: cannot write: {e}", p.display())))?,
                 None => print!("{text}"),
             }
             Ok(())
@@ -300,7 +331,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             BenchCommand::Trajectory { threats, seed } => {
                 let s = match threats {
                     Some(n) => bench::scenario(n, 100, 10, seed).map_err(Failure::Internal)?,
-                    None => load(None)?,
+                    None => load(None, true)?,
                 };
                 bench::trajectory(&s).map_err(Failure::Internal)
             }
@@ -347,8 +378,69 @@ fn sim_files(sim: &SimResult, o: &FigureOptions) -> Vec<(String, Vec<u8>)> {
 }
 
 fn write(out: &Path, files: &[(String, Vec<u8>)]) -> Result<(), Failure> {
-    export::write_all(out, files).with_context(|| format!("writing {}", out.display()))?;
-    Ok(())
+    export::write_all(out, files)
+        .map_err(|e| Failure::Input(anyhow::anyhow!("--out {}: cannot write: {e}", out.display())))
+}
+
+/// Refuse an `--out` directory that cannot be one, before any work: an existing path that is
+/// not a directory (a file, `/dev/null`), or a path below one.
+fn check_out_dir(out: &Path) -> Result<(), Failure> {
+    let refuse = |why: String| Err(Failure::Input(anyhow::anyhow!("--out {}: {why}", out.display())));
+    match std::fs::metadata(out) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => refuse("exists and is not a directory; give a directory for the outputs".into()),
+        Err(_) => {
+            // Not there yet: it is created, so its nearest existing ancestor must be a directory.
+            let mut up = out.parent();
+            while let Some(a) = up.filter(|a| !a.as_os_str().is_empty()) {
+                if let Ok(m) = std::fs::metadata(a) {
+                    return if m.is_dir() {
+                        Ok(())
+                    } else {
+                        refuse(format!("{} is not a directory", a.display()))
+                    };
+                }
+                up = a.parent();
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Refuse an `--out` file that cannot be written in place atomically, before any work: its
+/// directory must exist, and an existing path must be a regular file (never a device such as
+/// `/dev/null`, which the atomic rename would replace, nor a directory).
+fn check_out_file(out: &Path) -> Result<(), Failure> {
+    let refuse = |why: String| Err(Failure::Input(anyhow::anyhow!("--out {}: {why}", out.display())));
+    if let Ok(m) = std::fs::symlink_metadata(out) {
+        if !m.is_file() {
+            return refuse("exists and is not a regular file; give a file path".into());
+        }
+    }
+    let dir = match out.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => refuse(format!("{} is not a directory", dir.display())),
+        Err(e) => refuse(format!("directory {}: {e}", dir.display())),
+    }
+}
+
+/// The simulation, with its progress (simulated time, events, pop-ups) on the spinner.
+fn run_simulation(s: &Scenario, opts: &SimOptions, progress: &Progress) -> Result<SimResult, Failure> {
+    progress.stage("simulating");
+    let n_popups = s.popups.len();
+    let mut show = |p: &SimProgress| {
+        if progress.active() {
+            progress.detail(format!(
+                "simulating: t = {:.0} of {:.0} s, {} events, {} of {n_popups} pop-ups detected",
+                p.t, p.time_limit, p.events, p.popups_known
+            ));
+        }
+    };
+    simulate_with_progress(s, opts, &mut show).map_err(|e| Failure::Input(e.into()))
 }
 
 fn print_written(out: &Path, files: &[(String, Vec<u8>)]) {
@@ -407,11 +499,18 @@ fn print_sim_summary(sim: &SimResult) {
     );
 }
 
-/// Load the scenario at `path`, or the built-in paper mission.
-fn load(path: Option<&Path>) -> Result<Scenario, Failure> {
+/// Load the scenario at `path`, or the built-in paper mission; its notes (e.g. an ignored key)
+/// go to stderr once, unless `quiet`.
+fn load(path: Option<&Path>, quiet: bool) -> Result<Scenario, Failure> {
     let r: Result<Scenario, ScenarioError> = match path {
         Some(p) => scenario::load_file(p),
         None => scenario::load_str(PAPER_SCENARIO, Format::Toml),
     };
-    r.map_err(|e| Failure::Input(e.into()))
+    let s = r.map_err(|e| Failure::Input(e.into()))?;
+    if !quiet {
+        for n in &s.notes {
+            eprintln!("note: {n}");
+        }
+    }
+    Ok(s)
 }

@@ -37,6 +37,19 @@ impl Progress {
         }
     }
 
+    /// Name the stage now running, with details that change as it runs (cheap: the spinner
+    /// redraws at its own pace).
+    pub fn detail(&self, what: String) {
+        if let Some(b) = &self.bar {
+            b.set_message(what);
+        }
+    }
+
+    /// Whether anything is shown (callers skip formatting details otherwise).
+    pub fn active(&self) -> bool {
+        self.bar.is_some()
+    }
+
     /// Remove the spinner.
     pub fn finish(&self) {
         if let Some(b) = &self.bar {

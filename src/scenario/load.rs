@@ -16,9 +16,13 @@
 //! The user-facing rules (defaults, altitudes, headings) are documented on
 //! [`Scenario::validate`], which is public.
 
+mod angle;
+mod json_span;
 mod path;
 mod point;
 mod write;
+
+pub use angle::MAX_HEADING_RAD;
 
 use super::{ForceOver, Popup, Reassign, Region, Scenario, Target, Threat, Uav, Weights};
 use super::{ALTITUDE_BASE, ALTITUDE_STEP, PlannerParams, SimParams};
@@ -32,6 +36,19 @@ use std::path::{Path, PathBuf};
 /// Default region (m) when the file has no `[region]` table: FORMATS.md's example values.
 pub const DEFAULT_REGION: Region =
     Region { min: Vec2::new(0.0, 0.0), max: Vec2::new(8000.0, 6000.0) };
+
+/// Largest accepted coordinate magnitude (m) of the region and of every position. Far beyond any
+/// mission area, and far inside what the triangulation (spade accepts magnitudes up to about
+/// 3e60) and the threat field (`d⁴` of Eq. 1) can represent.
+pub const MAX_COORDINATE: f64 = 1.0e9;
+
+/// Smallest accepted non-zero coordinate magnitude (m): the triangulation cannot represent
+/// magnitudes below about 1.8e-43 other than 0, and squared distances of such values underflow.
+pub const MIN_COORDINATE: f64 = 1.0e-30;
+
+/// The note [`Scenario::notes`] carries when the file gives `simulation.dt`.
+pub const DT_IGNORED_NOTE: &str =
+    "simulation.dt is ignored: the simulation is exact between events (tracks are sampled every simulation.sample_dt)";
 
 /// Default scenario name when the file gives none.
 pub const DEFAULT_NAME: &str = "unnamed";
@@ -121,7 +138,8 @@ pub struct RawPlanner {
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, expecting = "a [simulation] table")]
 pub struct RawSimulation {
-    /// Integration step (s).
+    /// Former integration step (s): accepted and ignored (the simulation is exact between
+    /// events); [`Scenario::notes`] then says so.
     pub dt: Option<f64>,
     /// Track sampling step (s).
     pub sample_dt: Option<f64>,
@@ -201,9 +219,11 @@ pub struct ScenarioError {
     /// Path of the offending field, e.g. `uav[2].speed` (None for errors not tied to a field,
     /// such as a TOML syntax error outside any key or an unreadable file).
     pub field: Option<String>,
-    /// 1-based line in the file, where known (TOML: always for syntax, type and validation
-    /// errors; JSON: for syntax and type errors).
+    /// 1-based line in the file, where known (TOML and JSON: always for syntax, type and
+    /// validation errors).
     pub line: Option<usize>,
+    /// 1-based column (bytes) in the line, where known (JSON).
+    pub column: Option<usize>,
     /// What is wrong and how to fix it, starting with the field and its value where known.
     pub message: String,
     /// The file, when loaded with [`load_file`].
@@ -212,11 +232,13 @@ pub struct ScenarioError {
 
 impl fmt::Display for ScenarioError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match (&self.file, self.line) {
-            (Some(p), Some(l)) => write!(f, "{}:{l}: ", p.display())?,
-            (Some(p), None) => write!(f, "{}: ", p.display())?,
-            (None, Some(l)) => write!(f, "line {l}: ")?,
-            (None, None) => {}
+        match (&self.file, self.line, self.column) {
+            (Some(p), Some(l), Some(c)) => write!(f, "{}:{l}:{c}: ", p.display())?,
+            (Some(p), Some(l), None) => write!(f, "{}:{l}: ", p.display())?,
+            (Some(p), None, _) => write!(f, "{}: ", p.display())?,
+            (None, Some(l), Some(c)) => write!(f, "line {l}, column {c}: ")?,
+            (None, Some(l), None) => write!(f, "line {l}: ")?,
+            (None, None, _) => {}
         }
         f.write_str(&self.message)
     }
@@ -231,7 +253,7 @@ struct Invalid {
 
 impl Invalid {
     fn into_error(self) -> ScenarioError {
-        ScenarioError { field: Some(self.path.to_string()), line: None, message: self.message, file: None }
+        ScenarioError { field: Some(self.path.to_string()), line: None, column: None, message: self.message, file: None }
     }
 }
 
@@ -273,14 +295,19 @@ impl Loc {
     }
 }
 
-/// A number as the message shows it (`-3`, `0.5`, `NaN`, `inf`).
-struct Num(f64);
+/// A number as messages show it: shortest round-trip digits (`-3`, `0.5`, `NaN`, `inf`), in
+/// exponent form below 1e-6 or from 1e16 on (`5e299`, not 300 digits).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Short(pub f64);
 
-impl fmt::Display for Num {
+impl fmt::Display for Short {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.0)
+        let a = self.0.abs();
+        if a != 0.0 && a.is_finite() && !(1e-6..1e16).contains(&a) { write!(f, "{:e}", self.0) } else { write!(f, "{}", self.0) }
     }
 }
+
+use Short as Num;
 
 fn fmt_vec(v: Vec2) -> String {
     format!("[{}, {}]", Num(v.x), Num(v.y))
@@ -312,11 +339,25 @@ fn non_negative(loc: Loc, x: f64, unit: &str) -> Result<f64, Invalid> {
     if x >= 0.0 { Ok(x) } else { Err(bad(loc, Num(x), &format!("must be >= 0 ({unit})"))) }
 }
 
+/// Whether a coordinate lies in the supported range: 0, or a magnitude in
+/// [`MIN_COORDINATE`, `MAX_COORDINATE`].
+fn coordinate_supported(c: f64) -> bool {
+    c == 0.0 || (MIN_COORDINATE..=MAX_COORDINATE).contains(&c.abs())
+}
+
 fn finite_vec(loc: Loc, v: Vec2) -> Result<Vec2, Invalid> {
-    if v.x.is_finite() && v.y.is_finite() {
+    if !(v.x.is_finite() && v.y.is_finite()) {
+        return Err(bad(loc, fmt_vec(v), "coordinates must be finite numbers (m)"));
+    }
+    if coordinate_supported(v.x) && coordinate_supported(v.y) {
         Ok(v)
     } else {
-        Err(bad(loc, fmt_vec(v), "coordinates must be finite numbers (m)"))
+        let why = format!(
+            "coordinates must be 0 or of magnitude between {} and {} (m)",
+            Num(MIN_COORDINATE),
+            Num(MAX_COORDINATE)
+        );
+        Err(bad(loc, fmt_vec(v), &why))
     }
 }
 
@@ -362,7 +403,7 @@ impl Scenario {
     /// | `weights.alpha`, `weights.beta` | 0.5, 0.5 |
     /// | `planner.safe_distance`, `planner.no_fly_radius` | 0 m, 0 m (no-fly triangles off) |
     /// | `planner.force_over` | `"assigned"` |
-    /// | `simulation.dt`, `sample_dt`, `time_limit` | 0.5 s, 1.0 s, 3600 s |
+    /// | `simulation.sample_dt`, `time_limit` | 1.0 s, 3600 s (`simulation.dt` is ignored) |
     /// | `simulation.reassign`, `hits_required` | `"all"`, 1 |
     /// | `uav.heading` / `uav.heading_deg` | 0 (east); give at most one of the two |
     /// | `uav.altitude` | see below |
@@ -383,20 +424,29 @@ impl Scenario {
     ///
     /// # Headings
     ///
-    /// `heading` is in radians, `heading_deg` in degrees; both are kept as given (not wrapped).
-    /// [`Scenario`] stores and serialises radians under `heading`, so `plan.json`'s `scenario` section
+    /// `heading` is in radians, `heading_deg` in degrees. Both are reduced into (−π, π] radians
+    /// here, and the reduced value is the one stored, used and echoed: degrees exactly at any
+    /// finite magnitude, radians (to about one ulp) up to `|heading|` ≤ [`MAX_HEADING_RAD`] and
+    /// refused beyond. [`Scenario`] stores and serialises radians under `heading`, so `plan.json`'s `scenario` section
     /// loads back with [`load_str`]`(.., Format::Json)` to an equal scenario (with
     /// `altitudes_assigned = false`, since the altitudes are then given).
     ///
     /// # Refusals
     ///
-    /// Non-finite numbers (TOML can write `nan` and `inf`); speed, turn radius, `dt`,
+    /// Non-finite numbers (TOML can write `nan` and `inf`); speed, turn radius,
     /// `sample_dt` or `time_limit` ≤ 0; negative weights, `safe_distance`, `no_fly_radius`,
     /// `sensor_range`, strengths or pop-up times; `hits_required` < 1; empty or duplicate UAV ids,
     /// empty or duplicate target ids; a UAV, target, threat or pop-up outside the closed region;
     /// a region with `max` ≤ `min` in x or y; no UAV or no target; equal altitudes; both
-    /// headings given; a point that is not `[x, y]`; any unknown key. Zero, one, coincident or
-    /// collinear threats are valid.
+    /// headings given; `|heading|` > [`MAX_HEADING_RAD`]; a point that is not `[x, y]`; a
+    /// coordinate (region or position) that is neither 0 nor of magnitude in
+    /// [[`MIN_COORDINATE`], [`MAX_COORDINATE`]] m; a target id equal to a UAV id (one namespace);
+    /// any unknown key. Zero, one, coincident or collinear threats are valid.
+    ///
+    /// # Notes
+    ///
+    /// `simulation.dt` is accepted and ignored (the simulation is exact between events);
+    /// [`Scenario::notes`] then carries [`DT_IGNORED_NOTE`] for the caller to show.
     ///
     /// # Example
     ///
@@ -463,9 +513,6 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
     let mut simulation = SimParams::default();
     if let Some(s) = &raw.simulation {
         let t = Loc::top("simulation");
-        if let Some(dt) = s.dt {
-            simulation.dt = positive(t.at("dt"), dt, "s")?;
-        }
         if let Some(dt) = s.sample_dt {
             simulation.sample_dt = positive(t.at("sample_dt"), dt, "s")?;
         }
@@ -504,8 +551,20 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
                     "give either `heading` (rad) or `heading_deg`, not both",
                 ));
             }
-            (Some(h), None) => finite(item.at("heading"), h, "rad")?,
-            (None, Some(d)) => finite(item.at("heading_deg"), d, "degrees")?.to_radians(),
+            (Some(h), None) => {
+                let h = finite(item.at("heading"), h, "rad")?;
+                angle::reduce_rad(h).ok_or_else(|| {
+                    let why = format!(
+                        "|heading| must be <= {} rad; give it reduced, or as heading_deg (reduced exactly at any size)",
+                        Num(MAX_HEADING_RAD)
+                    );
+                    bad(item.at("heading"), Num(h), &why)
+                })?
+            }
+            (None, Some(d)) => {
+                let d = finite(item.at("heading_deg"), d, "degrees")?;
+                angle::reduce_deg(d).ok_or_else(|| bad(item.at("heading_deg"), Num(d), "must be a finite number (degrees)"))?
+            }
             (None, None) => 0.0,
         };
         let speed = u.speed.ok_or_else(|| missing(item.at("speed"), "give `speed` (m/s, > 0)"))?;
@@ -553,11 +612,16 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
         }
     }
 
+    let uav_ids = seen;
     let mut seen = HashMap::with_capacity(raw.target.len());
     let mut targets = Vec::with_capacity(raw.target.len());
     for (j, t) in raw.target.iter().enumerate() {
         let item = Loc::item("target", j);
         let id = id(item, t.id.as_ref(), &mut seen)?;
+        if let Some(&i) = uav_ids.get(id.as_str()) {
+            let why = format!("same id as uav[{i}]; UAVs and targets share one namespace of ids (events name either)");
+            return Err(bad(item.at("id"), format!("{id:?}"), &why));
+        }
         let position = position(item, t.position, &region)?;
         targets.push(Target { id, position });
     }
@@ -586,7 +650,12 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
         popups.push(Popup { position, strength, time });
     }
 
-    Ok(Scenario { name, region, weights, planner, simulation, uavs, targets, threats, popups, altitudes_assigned })
+    let mut notes = Vec::new();
+    if raw.simulation.as_ref().is_some_and(|s| s.dt.is_some()) {
+        notes.push(DT_IGNORED_NOTE.to_owned());
+    }
+
+    Ok(Scenario { name, region, weights, planner, simulation, uavs, targets, threats, popups, altitudes_assigned, notes })
 }
 
 /// Parse and validate a scenario from text.
@@ -600,7 +669,8 @@ pub fn load_str(text: &str, format: Format) -> Result<Scenario, ScenarioError> {
 fn load_toml(text: &str) -> Result<Scenario, ScenarioError> {
     let de = toml::de::Deserializer::parse(text).map_err(|e| {
         let line = e.span().map(|s| line_of_offset(text, s.start));
-        ScenarioError { field: None, line, message: e.message().to_owned(), file: None }
+        let message = format!("{}{}", e.message(), array_table_hint(text));
+        ScenarioError { field: None, line, column: None, message, file: None }
     })?;
     // The span-preserving tree is rebuilt only on a refusal: keeping it alongside the
     // deserialiser would cost a copy of the whole document on every successful load.
@@ -612,10 +682,11 @@ fn load_toml(text: &str) -> Result<Scenario, ScenarioError> {
             _ => None,
         };
         let message = match &field {
-            Some(f) => format!("{f}: {}", e.message()),
-            None => e.message().to_owned(),
+            Some(f) => format!("{f}: {}{}", e.message(), array_table_hint(text)),
+            None => format!("{}{}", e.message(), array_table_hint(text)),
         };
-        ScenarioError { field, line: Some(offset.map_or(1, |o| line_of_offset(text, o))), message, file: None }
+        let line = Some(offset.map_or(1, |o| line_of_offset(text, o)));
+        ScenarioError { field, line, column: None, message, file: None }
     })?;
     validate(&raw).map_err(|inv| {
         let line = spans().map_or(1, |doc| line_of_offset(text, offset_of(&doc, &inv.path)));
@@ -623,17 +694,63 @@ fn load_toml(text: &str) -> Result<Scenario, ScenarioError> {
     })
 }
 
-fn load_json(text: &str) -> Result<Scenario, ScenarioError> {
-    let raw: RawScenario = serde_json::from_str(text).map_err(|e| ScenarioError {
-        field: None,
-        line: (e.line() > 0).then_some(e.line()),
-        message: json_message(&e),
-        file: None,
-    })?;
-    Scenario::validate(raw)
+/// The arrays of tables of a scenario: one `[[name]]` header per entry.
+const ARRAY_TABLES: [&str; 4] = ["uav", "target", "threat", "popup"];
+
+/// A hint for the common slip of `[uav]` for `[[uav]]` (TOML reports it as a duplicate key or
+/// an invalid type): names the first such header, or is empty.
+fn array_table_hint(text: &str) -> String {
+    for (n, line) in text.lines().enumerate() {
+        let head = line.split('#').next().unwrap_or("").trim();
+        let Some(name) = head.strip_prefix('[').and_then(|h| h.strip_suffix(']')) else { continue };
+        let name = name.trim();
+        if !name.starts_with('[') && ARRAY_TABLES.contains(&name) {
+            return format!(
+                " (hint: line {} opens `[{name}]`; each entry is its own `[[{name}]]` table, with double brackets)",
+                n + 1
+            );
+        }
+    }
+    String::new()
 }
 
-/// serde_json's message without its trailing " at line L column C" (the line is a field).
+/// 1-based line and byte column of `offset` in `text`.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let end = offset.min(text.len());
+    let line_start = text.as_bytes()[..end].iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    (line_of_offset(text, end), end - line_start + 1)
+}
+
+fn load_json(text: &str) -> Result<Scenario, ScenarioError> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    let raw: RawScenario = serde_path_to_error::deserialize(&mut de)
+        .map_err(|e| json_error(e.path().to_string(), e.inner()))?;
+    de.end().map_err(|e| json_error(".".to_owned(), &e))?;
+    validate(&raw).map_err(|inv| {
+        let (line, column) = line_column(text, json_span::offset_of(text, &inv.path));
+        ScenarioError { line: Some(line), column: Some(column), ..inv.into_error() }
+    })
+}
+
+/// A serde_json error with the field path where it happened (`.` is the document itself).
+fn json_error(path: String, e: &serde_json::Error) -> ScenarioError {
+    let field = (path != ".").then_some(path);
+    let inner = json_message(e);
+    let message = match &field {
+        Some(f) => format!("{f}: {inner}"),
+        None => inner,
+    };
+    let known = e.line() > 0;
+    ScenarioError {
+        field,
+        line: known.then_some(e.line()),
+        column: known.then_some(e.column()),
+        message,
+        file: None,
+    }
+}
+
+/// serde_json's message without its trailing " at line L column C" (line and column are fields).
 fn json_message(e: &serde_json::Error) -> String {
     let s = e.to_string();
     match s.rfind(" at line ") {
@@ -650,13 +767,14 @@ pub fn load_file(path: &Path) -> Result<Scenario, ScenarioError> {
         e
     };
     let bytes = std::fs::read(path).map_err(|e| {
-        with_file(ScenarioError { field: None, line: None, message: format!("cannot read: {e}"), file: None })
+        with_file(ScenarioError { field: None, line: None, column: None, message: format!("cannot read: {e}"), file: None })
     })?;
     let text = std::str::from_utf8(&bytes).map_err(|e| {
         let at = e.valid_up_to();
         with_file(ScenarioError {
             field: None,
             line: Some(1 + bytes[..at].iter().filter(|&&b| b == b'\n').count()),
+            column: None,
             message: format!("not valid UTF-8 (byte {at})"),
             file: None,
         })

@@ -11,8 +11,8 @@
 mod load;
 
 pub use load::{
-    DEFAULT_NAME, DEFAULT_REGION, Format, RawPopup, RawPlanner, RawRegion, RawScenario, RawSimulation,
-    RawTarget, RawThreat, RawUav, RawWeights, ScenarioError, load_file, load_str,
+    DEFAULT_NAME, DEFAULT_REGION, DT_IGNORED_NOTE, Format, MAX_COORDINATE, MAX_HEADING_RAD, MIN_COORDINATE, RawPopup, RawPlanner, RawRegion, RawScenario, RawSimulation,
+    RawTarget, RawThreat, RawUav, RawWeights, ScenarioError, Short, load_file, load_str,
 };
 
 use crate::geom::Vec2;
@@ -49,6 +49,10 @@ pub struct Scenario {
     /// report it in their own `notes`.
     #[serde(skip)]
     pub altitudes_assigned: bool,
+    /// Remarks on the input that did not refuse it (e.g. [`DT_IGNORED_NOTE`]), for the caller to
+    /// show once. Not part of the file format.
+    #[serde(skip)]
+    pub notes: Vec<String>,
 }
 
 /// Base altitude (m) given to the first UAV when a scenario gives no altitudes.
@@ -142,11 +146,10 @@ pub enum Reassign {
     None,
 }
 
-/// Simulation parameters (SPEC §6).
+/// Simulation parameters (SPEC §6). The file's `simulation.dt` is accepted and ignored (the
+/// simulation is exact between events), so it is not kept here (see [`DT_IGNORED_NOTE`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimParams {
-    /// Integration step (s), > 0.
-    pub dt: f64,
     /// Step of the recorded tracks (s), > 0.
     pub sample_dt: f64,
     /// The mission ends at this time (s), > 0.
@@ -159,7 +162,7 @@ pub struct SimParams {
 
 impl Default for SimParams {
     fn default() -> Self {
-        SimParams { dt: 0.5, sample_dt: 1.0, time_limit: 3600.0, reassign: Reassign::All, hits_required: 1 }
+        SimParams { sample_dt: 1.0, time_limit: 3600.0, reassign: Reassign::All, hits_required: 1 }
     }
 }
 
@@ -170,7 +173,7 @@ pub struct Uav {
     pub id: String,
     /// Initial position (m), inside the region.
     pub position: Vec2,
-    /// Initial heading (rad).
+    /// Initial heading (rad), in (−π, π] (reduced at validation).
     pub heading: f64,
     /// Constant speed `V` (m/s), > 0.
     pub speed: f64,

@@ -9,7 +9,9 @@
 //! - **arrival** of a flying UAV at its target: `t_route + length / V`;
 //! - a **timed pop-up** becoming known at its `time` (at the current time if that is past);
 //! - a **sensor detection** of an untimed pop-up: the first instant a flying UAV's distance to it
-//!   equals its `sensor_range`, solved in closed form on each piece ([`crossing`]);
+//!   equals its `sensor_range`, solved in closed form on each piece ([`crossing`]), once per
+//!   flight for the pop-ups near it and kept sorted (`sensing`), so an event costs about the
+//!   number of flying UAVs, not of pop-ups;
 //! - the **time limit**.
 //!
 //! The simulation jumps to that instant: flown length grows by `V Δt` and exposure by the
@@ -58,6 +60,7 @@ pub mod bench;
 pub mod crossing;
 pub mod exposure;
 pub mod live;
+mod sensing;
 
 use crate::assignment::Solver;
 use crate::decide::{Agent, DecideError, MissionPlan, Route, Targeting, plan_mission};
@@ -70,6 +73,14 @@ use crossing::SensorCrossing;
 use rayon::prelude::*;
 use std::time::Instant;
 
+/// Default of [`SimOptions::max_samples`]: ten million track samples (about 1 GB of
+/// `sim.json` and `tracks.csv` together).
+pub const DEFAULT_MAX_SAMPLES: u64 = 10_000_000;
+
+/// Default of [`SimOptions::max_record_threats`]: twenty million threats listed in decision
+/// records (about 0.5 GB held, about 1 GB of `sim.json`).
+pub const DEFAULT_MAX_RECORD_THREATS: u64 = 20_000_000;
+
 /// Options of a simulation run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SimOptions {
@@ -78,12 +89,41 @@ pub struct SimOptions {
     /// Replan after pop-ups with the incremental [`live::LiveGraph`] (true, the default) or with
     /// [`Planner::decide`] from the planner's state (false).
     pub incremental: bool,
+    /// Most track samples (all UAVs together) a run may record: before each flight stretch the
+    /// samples it adds are counted, and a run that would pass the limit stops with
+    /// [`SimError::TooManySamples`], having held at most this many.
+    pub max_samples: u64,
+    /// Most threats the decision records may list, all decisions together (each
+    /// [`DecisionRecord`] lists every threat known at its moment, as `sim.json` does, so many
+    /// pop-ups detected at many instants grow this as decisions × threats): a decision that
+    /// would pass it stops the run with [`SimError::TooManyRecordThreats`] before it is computed.
+    pub max_record_threats: u64,
 }
 
 impl Default for SimOptions {
     fn default() -> Self {
-        SimOptions { solver: Solver::default(), incremental: true }
+        SimOptions {
+            solver: Solver::default(),
+            incremental: true,
+            max_samples: DEFAULT_MAX_SAMPLES,
+            max_record_threats: DEFAULT_MAX_RECORD_THREATS,
+        }
     }
+}
+
+/// How far a running simulation has got, for a progress display.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimProgress {
+    /// Simulated time reached (s).
+    pub t: f64,
+    /// `simulation.time_limit` (s).
+    pub time_limit: f64,
+    /// Events recorded so far.
+    pub events: usize,
+    /// Pop-up threats detected so far, of the scenario's total.
+    pub popups_known: usize,
+    /// Track samples recorded so far.
+    pub samples: u64,
 }
 
 /// Why a simulation could not run.
@@ -95,6 +135,38 @@ pub enum SimError {
     /// A decision failed.
     #[error(transparent)]
     Decide(#[from] DecideError),
+    /// The tracks would pass [`SimOptions::max_samples`].
+    #[error(
+        "the tracks would pass {limit} samples (simulation.sample_dt = {sample_dt} s; reached by t = {t} s of \
+         simulation.time_limit = {time_limit} s): raise simulation.sample_dt, lower simulation.time_limit, \
+         or allow more with --max-samples"
+    )]
+    TooManySamples {
+        /// The limit.
+        limit: u64,
+        /// Simulated time of the stretch that would pass it (s).
+        t: f64,
+        /// The scenario's `simulation.sample_dt` (s).
+        sample_dt: f64,
+        /// The scenario's `simulation.time_limit` (s).
+        time_limit: f64,
+    },
+    /// The decision records would pass [`SimOptions::max_record_threats`].
+    #[error(
+        "the decision records would list more than {limit} threats (every replan and reassignment lists all \
+         {known} threats known at t = {t} s; {decisions} decisions so far): fewer pop-ups detected at distinct \
+         instants, or allow more with --max-record-threats"
+    )]
+    TooManyRecordThreats {
+        /// The limit.
+        limit: u64,
+        /// Simulated time of the decision that would pass it (s).
+        t: f64,
+        /// Threats known then.
+        known: usize,
+        /// Decisions recorded before it.
+        decisions: usize,
+    },
 }
 
 /// A UAV's state as recorded in a decision event.
@@ -317,9 +389,34 @@ impl UavState {
     }
 }
 
+/// The earliest sensor crossing of the pop-up at `c` (within `range`) by the flight of `u` from
+/// time `now`.
+fn sensor_time(u: &UavState, now: f64, c: crate::geom::Vec2, range: f64) -> Option<f64> {
+    let f = u.flight.as_ref()?;
+    let s_now = u.s_at(now);
+    for (o, g) in &f.pieces {
+        if o + g.length < s_now {
+            continue;
+        }
+        if let Some(s) = g.first_within(c, range, (s_now - o).max(0.0)) {
+            return Some(now.max(f.t0 + (o + s) / u.speed));
+        }
+    }
+    None
+}
+
 /// Run the mission of `scenario` (see the module docs).
 pub fn simulate(scenario: &Scenario, opts: &SimOptions) -> Result<SimResult, SimError> {
-    Sim::new(scenario, opts)?.run()
+    simulate_with_progress(scenario, opts, &mut |_| {})
+}
+
+/// [`simulate`], calling `progress` after every batch of simultaneous events.
+pub fn simulate_with_progress(
+    scenario: &Scenario,
+    opts: &SimOptions,
+    progress: &mut dyn FnMut(&SimProgress),
+) -> Result<SimResult, SimError> {
+    Sim::new(scenario, opts)?.run(progress)
 }
 
 struct Sim<'a> {
@@ -334,6 +431,16 @@ struct Sim<'a> {
     popup_known: Vec<bool>,
     events: Vec<Event>,
     tracks: Vec<Vec<TrackSample>>,
+    /// Total length of `tracks`.
+    samples: u64,
+    /// Number of `true` in `popup_known`.
+    popups_known: usize,
+    /// Threats listed by the decision records so far.
+    record_threats: u64,
+    /// Decision records so far.
+    decisions: usize,
+    /// Pending timed pop-ups and sensor crossings of the current flights.
+    sensing: sensing::Sensing,
     t: f64,
 }
 
@@ -365,7 +472,7 @@ impl<'a> Sim<'a> {
             uavs[r.uav].fate = UavFate::Flying;
         }
         let tracks = s.uavs.iter().map(|u| vec![TrackSample { t: 0.0, pose: Pose::new(u.position, u.heading) }]).collect();
-        Ok(Sim {
+        let mut sim = Sim {
             s,
             opts: *opts,
             planner,
@@ -376,9 +483,28 @@ impl<'a> Sim<'a> {
             destroyed: vec![None; s.targets.len()],
             popup_known: vec![false; s.popups.len()],
             events: Vec::new(),
+            samples: s.uavs.len() as u64,
+            popups_known: 0,
+            record_threats: 0,
+            decisions: 0,
+            sensing: sensing::Sensing::new(&s.popups, s.uavs.len()),
             tracks,
             t: 0.0,
-        })
+        };
+        let routed: Vec<usize> = sim.initial.decision.routes.iter().map(|r| r.uav).collect();
+        for i in routed {
+            sim.refresh_sensing(i);
+        }
+        Ok(sim)
+    }
+
+    /// UAV `i` has a new flight: its pending sensor crossings are recomputed from now.
+    fn refresh_sensing(&mut self, i: usize) {
+        let range = self.s.uavs[i].sensor_range;
+        let (t, popups, known) = (self.t, &self.s.popups, &self.popup_known);
+        let u = &self.uavs[i];
+        let Some(f) = u.flight.as_ref() else { return };
+        self.sensing.set_flight(i, &f.pieces, u.s_at(t), range, known, |k| sensor_time(u, t, popups[k].position, range));
     }
 
     fn flying(&self) -> impl Iterator<Item = usize> + '_ {
@@ -389,52 +515,16 @@ impl<'a> Sim<'a> {
         (0..self.s.targets.len()).filter(|&j| self.destroyed[j].is_none()).collect()
     }
 
-    /// The earliest sensor crossing of pop-up `c` (within `range`) by flying UAV `i` from now.
-    fn sensor_time(&self, i: usize, c: crate::geom::Vec2, range: f64) -> Option<f64> {
-        let u = &self.uavs[i];
-        let f = u.flight.as_ref()?;
-        let s_now = u.s_at(self.t);
-        for (o, g) in &f.pieces {
-            if o + g.length < s_now {
-                continue;
-            }
-            if let Some(s) = g.first_within(c, range, (s_now - o).max(0.0)) {
-                return Some(self.t.max(f.t0 + (o + s) / u.speed));
-            }
-        }
-        None
-    }
-
-    fn next_events(&self) -> (f64, Vec<Cand>) {
+    fn next_events(&mut self) -> (f64, Vec<Cand>) {
         let mut best = f64::INFINITY;
         let mut cands: Vec<(f64, Cand)> = Vec::new();
         for i in self.flying() {
             cands.push((self.uavs[i].arrival().max(self.t), Cand::Arrive(i)));
         }
-        for (k, p) in self.s.popups.iter().enumerate() {
-            if self.popup_known[k] {
-                continue;
-            }
-            if let Some(time) = p.time {
-                cands.push((time.max(self.t), Cand::Popup { popup: k, by: None }));
-                continue;
-            }
-            let mut first: Option<(f64, usize)> = None;
-            for i in self.flying() {
-                let range = self.s.uavs[i].sensor_range;
-                if range <= 0.0 {
-                    continue;
-                }
-                if let Some(t) = self.sensor_time(i, p.position, range) {
-                    if first.is_none_or(|(ft, _)| t < ft) {
-                        first = Some((t, i));
-                    }
-                }
-            }
-            if let Some((t, i)) = first {
-                cands.push((t, Cand::Popup { popup: k, by: Some(i) }));
-            }
-        }
+        // Timed pop-ups and sensor crossings, from the schedule kept per flight ([`sensing`]).
+        let sensing: Vec<usize> = self.flying().filter(|&i| self.s.uavs[i].sensor_range > 0.0).collect();
+        let (t_popup, popups) = self.sensing.next(self.t, &sensing, &self.popup_known);
+        cands.extend(popups.into_iter().map(|(popup, by)| (t_popup, Cand::Popup { popup, by })));
         for (t, _) in &cands {
             best = best.min(*t);
         }
@@ -442,9 +532,29 @@ impl<'a> Sim<'a> {
         (best, now)
     }
 
+    /// Refuse a stretch `t0 → t1` whose samples would pass the limit: at most
+    /// `⌊t1/dt⌋ − ⌊t0/dt⌋` periodic samples and one at `t1` per flying UAV (counted in f64, so
+    /// that no product of user numbers overflows).
+    fn check_samples(&self, t0: f64, t1: f64) -> Result<(), SimError> {
+        let dt = self.s.simulation.sample_dt;
+        let per_uav = ((t1 / dt).floor() - (t0 / dt).floor()).max(0.0) + 1.0;
+        let added = per_uav * self.flying().count() as f64;
+        if self.samples as f64 + added > self.opts.max_samples as f64 {
+            return Err(SimError::TooManySamples {
+                limit: self.opts.max_samples,
+                t: t1,
+                sample_dt: dt,
+                time_limit: self.s.simulation.time_limit,
+            });
+        }
+        Ok(())
+    }
+
     /// Fly every flying UAV from `self.t` to `t1`: flown length, exposure, track samples.
-    fn advance(&mut self, t1: f64) {
+    fn advance(&mut self, t1: f64) -> Result<(), SimError> {
         let t0 = self.t;
+        self.check_samples(t0, t1)?;
+        let before: usize = self.tracks.iter().map(Vec::len).sum();
         if t1 > t0 {
             let field = &self.planner.field;
             let dt = self.s.simulation.sample_dt;
@@ -483,9 +593,12 @@ impl<'a> Sim<'a> {
                 self.tracks[i].push(TrackSample { t: t1, pose });
             }
         }
+        let after: usize = self.tracks.iter().map(Vec::len).sum();
+        self.samples += (after - before) as u64;
+        Ok(())
     }
 
-    fn run(mut self) -> Result<SimResult, SimError> {
+    fn run(mut self, progress: &mut dyn FnMut(&SimProgress)) -> Result<SimResult, SimError> {
         let limit = self.s.simulation.time_limit;
         let status = loop {
             if self.alive_targets().is_empty() {
@@ -496,11 +609,18 @@ impl<'a> Sim<'a> {
             }
             let (t_next, cands) = self.next_events();
             if !(t_next <= limit) {
-                self.advance(limit);
+                self.advance(limit)?;
                 break EndStatus::TimeLimit;
             }
-            self.advance(t_next);
+            self.advance(t_next)?;
             self.process(cands)?;
+            progress(&SimProgress {
+                t: self.t,
+                time_limit: limit,
+                events: self.events.len(),
+                popups_known: self.popups_known,
+                samples: self.samples,
+            });
         };
         let t = self.t;
         self.events.push(Event { t, kind: EventKind::End { status } });
@@ -556,6 +676,7 @@ impl<'a> Sim<'a> {
         for (k, by) in popups {
             let threat = self.s.popups[k].threat();
             self.popup_known[k] = true;
+            self.popups_known += 1;
             detected_now = true;
             let by_position = by.map(|i| self.uavs[i].pose_at(t).position);
             self.planner.insert_threat(threat)?;
@@ -564,6 +685,7 @@ impl<'a> Sim<'a> {
             }
             self.events.push(Event { t, kind: EventKind::PopupDetected { popup: k, threat, by, by_position } });
         }
+        self.sensing.mark_known(&self.popup_known);
         if self.alive_targets().is_empty() || self.flying().next().is_none() {
             return Ok(());
         }
@@ -578,6 +700,13 @@ impl<'a> Sim<'a> {
     /// One decision for every flying UAV: reassignment (`assign`) or replan to kept targets.
     fn decide(&mut self, assign: bool) -> Result<(), SimError> {
         let t = self.t;
+        let known = self.planner.field.threats().len();
+        if self.record_threats as f64 + known as f64 > self.opts.max_record_threats as f64 {
+            let limit = self.opts.max_record_threats;
+            return Err(SimError::TooManyRecordThreats { limit, t, known, decisions: self.decisions });
+        }
+        self.record_threats += known as u64;
+        self.decisions += 1;
         let clock = Instant::now();
         let flying: Vec<usize> = self.flying().collect();
         let agents: Vec<Agent> = flying.iter().map(|&i| Agent { uav: i, pose: self.uavs[i].pose_at(t) }).collect();
@@ -598,6 +727,7 @@ impl<'a> Sim<'a> {
         let compute_s = clock.elapsed().as_secs_f64();
         for r in &routes {
             self.uavs[r.uav].flight = Some(Flight::new(r.target, r.trajectory.clone(), t));
+            self.refresh_sensing(r.uav);
         }
         let record = DecisionRecord {
             threats: self.planner.field.threats().to_vec(),

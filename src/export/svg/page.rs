@@ -7,7 +7,7 @@ use super::{FigureOptions, HEAT_COLS, HEAT_LEVELS, MIN_WIDTH_PX};
 use crate::field::ThreatField;
 use crate::geom::{Pose, Vec2};
 use crate::scenario::Region;
-use crate::trajectory::Trajectory;
+use crate::trajectory::{Piece, Trajectory};
 use crate::triangulation::Triangulation;
 use std::f64::consts::PI;
 
@@ -212,13 +212,13 @@ impl Page {
     }
 
     /// A page showing the region, grown to hold every trajectory (a trajectory may leave the
-    /// region: the figure shows where it goes).
+    /// region: the figure shows where it goes). The bounds are exact and cost O(pieces),
+    /// whatever the trajectories' lengths: [`piece_extremes`].
     pub fn fitting<'a>(region: Region, trajs: impl Iterator<Item = &'a Trajectory>, o: &FigureOptions, title: &str) -> Page {
-        let step = region.size().x.max(region.size().y) / 400.0;
         let (mut lo, mut hi) = (region.min, region.max);
         for t in trajs {
-            for (_, pose) in t.sample(step).into_iter().chain([(0.0, t.end())]) {
-                let q = pose.position;
+            let start = std::iter::once(t.start().position);
+            for q in start.chain(t.pieces().iter().flat_map(piece_extremes)) {
                 if q.is_finite() {
                     lo = Vec2::new(lo.x.min(q.x), lo.y.min(q.y));
                     hi = Vec2::new(hi.x.max(q.x), hi.y.max(q.y));
@@ -631,14 +631,44 @@ pub fn trajectory_path(f: &Frame, traj: &Trajectory) -> PathData {
             d.line_to(f.px(p.end().position));
             continue;
         }
-        let n = (turn / MAX_ARC_PER_COMMAND).ceil().max(1.0) as usize;
-        let chunk = turn / n as f64;
+        // A piece turning more than once round draws its circle once, then the rest of the turn:
+        // the number of commands is bounded whatever the sweep.
+        let loops = (turn / (2.0 * PI)).floor();
+        let s0 = if loops >= 1.0 { p.length * (loops * 2.0 * PI) / turn } else { 0.0 };
+        if loops >= 1.0 {
+            let half = p.pose_at(0.5 * s0 / loops).position;
+            d.arc_to(r, false, p.curvature < 0.0, f.px(half));
+            d.arc_to(r, false, p.curvature < 0.0, f.px(p.pose_at(s0).position));
+        }
+        let rest = turn - loops * 2.0 * PI;
+        let n = (rest / MAX_ARC_PER_COMMAND).ceil().max(1.0) as usize;
+        let chunk = rest / n as f64;
         for i in 1..=n {
-            let end = p.pose_at(p.length * i as f64 / n as f64).position;
+            let end = p.pose_at(s0 + (p.length - s0) * i as f64 / n as f64).position;
             d.arc_to(r, chunk > PI, p.curvature < 0.0, f.px(end));
         }
     }
     d
+}
+
+/// The points of a piece that bound it: its end, and for an arc every point it passes where the
+/// heading is a multiple of π/2 (where the circle is extreme in x or y). At most five points,
+/// whatever the piece's length, so a huge turn radius costs nothing more.
+pub fn piece_extremes(p: &Piece) -> impl Iterator<Item = Vec2> + '_ {
+    let quarter = 0.5 * PI;
+    let arc = p.curvature != 0.0 && p.length > 0.0;
+    (0..4)
+        .filter_map(move |q| {
+            if !arc {
+                return None;
+            }
+            // Arc length from the start to the next heading q·π/2 in the direction of turning.
+            let target = q as f64 * quarter;
+            let turn = if p.curvature > 0.0 { target - p.heading } else { p.heading - target };
+            let s = turn.rem_euclid(2.0 * PI) / p.curvature.abs();
+            (s <= p.length).then(|| p.pose_at(s).position)
+        })
+        .chain(std::iter::once(p.end().position))
 }
 
 /// Tick positions.

@@ -75,7 +75,6 @@ impl Scenario {
         let _ = writeln!(s, "force_over = \"{force}\"");
         let m = &self.simulation;
         let _ = writeln!(s, "\n[simulation]");
-        let _ = writeln!(s, "dt = {}  # s", F(m.dt));
         let _ = writeln!(s, "sample_dt = {}  # s", F(m.sample_dt));
         let _ = writeln!(s, "time_limit = {}  # s", F(m.time_limit));
         let reassign = match m.reassign {

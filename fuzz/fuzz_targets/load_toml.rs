@@ -1,0 +1,7 @@
+//! cargo-fuzz target: see `fuzz/common.rs` (`load_toml`).
+#![no_main]
+
+#[path = "../common.rs"]
+mod common;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| common::load_toml(data));
