@@ -812,12 +812,12 @@ fn json_accepts_nulls_and_degrees() {
 
 #[test]
 fn coordinates_outside_the_supported_range_are_refused_with_short_numbers() {
-    let e = refuse("position = [5000.0, 1500.0]", "position = [5e299, 1500.0]", "threat[0].position");
+    let e = refuse("position = [5000.0, 1500.0]", "position = [5e299, 1500.0]", "threat[2].position");
     assert_eq!(
         e.message,
-        "threat[0].position = [5e299, 1500]: coordinates must be 0 or of magnitude between 1e-30 and 1000000000 (m)"
+        "threat[2].position = [5e299, 1500]: coordinates must be 0 or of magnitude between 1e-30 and 1000000000 (m)"
     );
-    let e = refuse("position = [5000.0, 1500.0]", "position = [1e-50, 1500.0]", "threat[0].position");
+    let e = refuse("position = [5000.0, 1500.0]", "position = [1e-50, 1500.0]", "threat[2].position");
     assert!(e.message.contains("[1e-50, 1500]"), "{e}");
     let e = toml_err(&with("max = [8000.0, 6000.0]", "max = [2e9, 6000.0]"));
     assert_eq!(e.field.as_deref(), Some("region.max"), "{e}");

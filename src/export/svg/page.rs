@@ -609,6 +609,10 @@ pub fn star(c: (f64, f64), r: f64) -> [(f64, f64); 10] {
 /// nothing, so longer arcs (loops) are split.
 const MAX_ARC_PER_COMMAND: f64 = 1.5 * PI;
 
+/// Arcs sweeping less than this (rad) are drawn as their chord (and the rest of a whole turn
+/// below it is not drawn at all).
+const MIN_ARC_SWEEP: f64 = 1e-12;
+
 /// Arcs with a page radius above this (px) are drawn as their chord: the two differ by less than
 /// a hundredth of a pixel on any figure.
 const MAX_ARC_RADIUS_PX: f64 = 1e7;
@@ -627,7 +631,7 @@ pub fn trajectory_path(f: &Frame, traj: &Trajectory) -> PathData {
         }
         let turn = p.sweep().abs();
         let r = p.radius() * f.scale;
-        if p.curvature == 0.0 || r > MAX_ARC_RADIUS_PX || turn < 1e-12 {
+        if p.curvature == 0.0 || r > MAX_ARC_RADIUS_PX || turn < MIN_ARC_SWEEP {
             d.line_to(f.px(p.end().position));
             continue;
         }
@@ -641,6 +645,9 @@ pub fn trajectory_path(f: &Frame, traj: &Trajectory) -> PathData {
             d.arc_to(r, false, p.curvature < 0.0, f.px(p.pose_at(s0).position));
         }
         let rest = turn - loops * 2.0 * PI;
+        if loops >= 1.0 && rest < MIN_ARC_SWEEP {
+            continue;
+        }
         let n = (rest / MAX_ARC_PER_COMMAND).ceil().max(1.0) as usize;
         let chunk = rest / n as f64;
         for i in 1..=n {

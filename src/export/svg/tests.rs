@@ -73,3 +73,39 @@ fn notes_wrap_on_words() {
     assert_eq!(wrap("a bb ccc dddd", 6), vec!["a bb", "ccc", "dddd"]);
     assert!(wrap("", 5).is_empty());
 }
+
+#[test]
+fn pieces_of_many_turns_draw_a_bounded_number_of_arcs_ending_at_the_end() {
+    // 1000.25 turns of radius 10: the circle once, then the quarter.
+    let turns = 1000.25;
+    let t = one_piece(Pose::new(Vec2::new(50.0, 20.0), 0.0), turns * 2.0 * PI * 10.0, 0.1);
+    let d = trajectory_path(&frame(), &t);
+    assert!(d.as_str().matches('A').count() <= 4, "{}", d.as_str());
+    let end = frame().px(t.end().position);
+    let last: Vec<f64> = d.as_str().rsplit(' ').take(2).map(|v| v.parse().unwrap()).collect();
+    assert!((last[1] - end.0).abs() < 1e-6 && (last[0] - end.1).abs() < 1e-6, "{} vs {end:?}", d.as_str());
+}
+
+#[test]
+fn piece_extremes_bound_arcs_exactly_whatever_their_radius() {
+    use super::page::piece_extremes;
+    // A half turn left from (0, 0) heading east, radius 1e9: the top of the circle is its extreme.
+    let r = 1e9;
+    let p = Piece::new(Pose::new(Vec2::new(0.0, 0.0), 0.0), PI * r, 1.0 / r, Construction::Eq6);
+    let pts: Vec<Vec2> = piece_extremes(&p).collect();
+    assert!(pts.len() <= 5);
+    let max_x = pts.iter().map(|q| q.x).fold(f64::NEG_INFINITY, f64::max);
+    let max_y = pts.iter().map(|q| q.y).fold(f64::NEG_INFINITY, f64::max);
+    assert!((max_x - r).abs() < 1e-6 * r, "rightmost point of the half circle: {max_x}");
+    assert!((max_y - 2.0 * r).abs() < 1e-6 * r, "end at the top: {max_y}");
+    // Against dense sampling on an ordinary arc, turning right from heading 1 rad.
+    let p = Piece::new(Pose::new(Vec2::new(3.0, 4.0), 1.0), 50.0, -1.0 / 20.0, Construction::Eq6);
+    let pts: Vec<Vec2> = piece_extremes(&p).chain([p.start]).collect();
+    let (lo, hi) = pts.iter().fold((Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY)), |(lo, hi), q| {
+        (Vec2::new(lo.x.min(q.x), lo.y.min(q.y)), Vec2::new(hi.x.max(q.x), hi.y.max(q.y)))
+    });
+    for i in 0..=1000 {
+        let q = p.pose_at(50.0 * f64::from(i) / 1000.0).position;
+        assert!(q.x >= lo.x - 1e-9 && q.x <= hi.x + 1e-9 && q.y >= lo.y - 1e-9 && q.y <= hi.y + 1e-9, "{q:?} outside");
+    }
+}
