@@ -108,13 +108,14 @@ pub fn small_scenario(data: &[u8]) -> Scenario {
     load_str(&text, Format::Toml).unwrap_or_else(|e| panic!("the decoder writes valid scenarios: {e}\n{text}"))
 }
 
-/// The whole plan and a short simulation of [`small_scenario`]`(data)`.
-pub fn plan_small(data: &[u8]) {
+/// The whole plan and a short simulation of [`small_scenario`]`(data)`; returns the number of
+/// routes checked.
+pub fn plan_small(data: &[u8]) -> usize {
     let s = small_scenario(data);
     let plan = match plan_mission(&s, Solver::Exact) {
         Ok(p) => p,
         // A refusal is an answer (e.g. a position the planner cannot use), not a crash.
-        Err(_) => return,
+        Err(_) => return 0,
     };
     for r in &plan.decision.routes {
         let u = &s.uavs[r.uav];
@@ -125,4 +126,5 @@ pub fn plan_small(data: &[u8]) {
         }
     }
     let _ = simulate(&s, &SimOptions { max_samples: 100_000, ..SimOptions::default() });
+    plan.decision.routes.len()
 }

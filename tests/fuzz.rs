@@ -61,10 +61,12 @@ fn corpus_load_json() {
 
 #[test]
 fn corpus_plan_small() {
+    let mut routes = 0;
     for (p, data) in corpus("plan_small") {
         eprintln!("{}", p.display());
-        common::plan_small(&data);
+        routes += common::plan_small(&data);
     }
+    assert!(routes >= 5, "the corpus reaches the trajectory checks ({routes} routes)");
 }
 
 fn edits() -> impl Strategy<Value = Vec<(u8, usize, u8)>> {
@@ -92,6 +94,6 @@ proptest! {
 
     #[test]
     fn random_plan_small(data in prop::collection::vec(any::<u8>(), 0..96)) {
-        common::plan_small(&data);
+        let _routes = common::plan_small(&data);
     }
 }

@@ -272,3 +272,73 @@ fn huge_headings_are_reduced_and_echoed_reduced_or_refused() {
     let f = write(d.path(), "h.toml", &text);
     refused(&run(&["plan", &f, "--out", d.path().join("o2").to_str().unwrap()]), &["uav[0].heading = 1e16", "1000000 rad"]);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Pop-ups: one replan per instant, and the per-flight detection schedule misses nothing.
+
+use uavcoop::generate::{GenerateParams, generate};
+use uavcoop::sim::{EventKind, SimOptions, simulate};
+
+#[test]
+fn detections_at_one_instant_share_one_replan() {
+    let mut s = uavcoop::scenario::load_str(&paper(), uavcoop::scenario::Format::Toml).unwrap();
+    let first = s.popups[0];
+    s.popups = (0..5)
+        .map(|k| uavcoop::scenario::Popup {
+            position: first.position + uavcoop::geom::Vec2::new(40.0 * k as f64, 0.0),
+            time: Some(100.0),
+            ..first
+        })
+        .collect();
+    let r = simulate(&s, &SimOptions::default()).unwrap();
+    let at = |kind: fn(&EventKind) -> bool| r.events.iter().filter(|e| e.t == 100.0 && kind(&e.kind)).count();
+    assert_eq!(at(|k| matches!(k, EventKind::PopupDetected { .. })), 5);
+    assert_eq!(at(|k| matches!(k, EventKind::Replan(_))), 1);
+}
+
+/// No pop-up is ever within a flying UAV's sensor range before it is detected: checked on every
+/// track sample against every pop-up (brute force), for a mission with hundreds of pop-ups.
+#[test]
+fn no_popup_is_passed_undetected() {
+    let s = generate(&GenerateParams { popups: 400, seed: 3, ..GenerateParams::default() }).unwrap();
+    let r = simulate(&s, &SimOptions::default()).unwrap();
+    let mut detected = vec![f64::INFINITY; s.popups.len()];
+    for e in &r.events {
+        if let EventKind::PopupDetected { popup, by, by_position, .. } = &e.kind {
+            detected[*popup] = e.t;
+            if let (Some(i), Some(p)) = (by, by_position) {
+                let d = p.dist(s.popups[*popup].position);
+                assert!(d <= s.uavs[*i].sensor_range + 1e-6, "pop-up {popup} detected from {d} m");
+            }
+        }
+    }
+    assert!(detected.iter().filter(|t| t.is_finite()).count() > 50, "the mission detects many pop-ups");
+    // Sensor tolerance (m): crossings are exact to far below this.
+    const TOL: f64 = 1e-6;
+    for (i, track) in r.tracks.iter().enumerate() {
+        if r.summary.fate[i] == uavcoop::sim::UavFate::Idle {
+            continue; // never flew, never sensed
+        }
+        let range = s.uavs[i].sensor_range;
+        for sample in track {
+            for (k, p) in s.popups.iter().enumerate() {
+                if p.time.is_none() && sample.t < detected[k] {
+                    let d = sample.pose.position.dist(p.position);
+                    assert!(d > range - TOL, "U{} at t = {} is {d} m from pop-up {k}, detected only at {}", i + 1, sample.t, detected[k]);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn many_popups_are_refused_past_the_record_limit_with_nothing_written() {
+    let d = tempfile::tempdir().unwrap();
+    let f = d.path().join("p.toml");
+    let o = run(&["generate", "--popups", "3000", "--seed", "1", "--out", f.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = d.path().join("out");
+    let o = run(&["simulate", f.to_str().unwrap(), "--max-record-threats", "20000", "--out", out.to_str().unwrap()]);
+    refused(&o, &["more than 20000 threats", "--max-record-threats", "decisions so far"]);
+    assert!(files_in(&out).is_empty());
+}

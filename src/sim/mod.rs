@@ -73,13 +73,13 @@ use crossing::SensorCrossing;
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// Default of [`SimOptions::max_samples`]: ten million track samples (about 1 GB of
-/// `sim.json` and `tracks.csv` together).
+/// Default of [`SimOptions::max_samples`]: ten million track samples (about 320 MB held, about
+/// 1.5 GB of `sim.json` and `tracks.csv` together).
 pub const DEFAULT_MAX_SAMPLES: u64 = 10_000_000;
 
-/// Default of [`SimOptions::max_record_threats`]: twenty million threats listed in decision
-/// records (about 0.5 GB held, about 1 GB of `sim.json`).
-pub const DEFAULT_MAX_RECORD_THREATS: u64 = 20_000_000;
+/// Default of [`SimOptions::max_record_threats`]: five million threats listed in decision
+/// records (about 120 MB held, about 630 MB of `sim.json` at 126 bytes per listed threat).
+pub const DEFAULT_MAX_RECORD_THREATS: u64 = 5_000_000;
 
 /// Options of a simulation run.
 #[derive(Clone, Copy, Debug, PartialEq)]
