@@ -24,6 +24,7 @@ impl Serialize for Scenario {
             threats,
             popups,
             altitudes_assigned: _,
+            notes: _,
         } = self;
         let proj = origin.map(Projection::new);
         let proj = proj.as_ref();

@@ -13,8 +13,8 @@ mod load;
 
 pub use crate::geo::Origin;
 pub use load::{
-    DEFAULT_NAME, DEFAULT_REGION, Format, RawOrigin, RawPopup, RawPlanner, RawRegion, RawScenario, RawSimulation,
-    RawTarget, RawThreat, RawUav, RawWeights, ScenarioError, load_file, load_str,
+    DEFAULT_NAME, DEFAULT_REGION, DT_IGNORED_NOTE, Format, MAX_COORDINATE, MAX_HEADING_RAD, MIN_COORDINATE, RawOrigin, RawPopup, RawPlanner, RawRegion, RawScenario, RawSimulation,
+    RawTarget, RawThreat, RawUav, RawWeights, ScenarioError, Short, load_file, load_str,
 };
 
 use crate::geom::Vec2;
@@ -52,6 +52,9 @@ pub struct Scenario {
     /// ([`ALTITUDE_BASE`] + [`ALTITUDE_STEP`] × index). Not part of the file format: outputs
     /// report it in their own `notes`.
     pub altitudes_assigned: bool,
+    /// Remarks on the input that did not refuse it (e.g. [`DT_IGNORED_NOTE`]), for the caller to
+    /// show once. Not part of the file format (not echoed in the outputs).
+    pub notes: Vec<String>,
 }
 
 /// Base altitude (m) given to the first UAV when a scenario gives no altitudes.
@@ -175,11 +178,10 @@ pub enum Reassign {
     None,
 }
 
-/// Simulation parameters (SPEC §6).
+/// Simulation parameters (SPEC §6). The file's `simulation.dt` is accepted and ignored (the
+/// simulation is exact between events), so it is not kept here (see [`DT_IGNORED_NOTE`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimParams {
-    /// Integration step (s), > 0.
-    pub dt: f64,
     /// Step of the recorded tracks (s), > 0.
     pub sample_dt: f64,
     /// The mission ends at this time (s), > 0.
@@ -192,7 +194,7 @@ pub struct SimParams {
 
 impl Default for SimParams {
     fn default() -> Self {
-        SimParams { dt: 0.5, sample_dt: 1.0, time_limit: 3600.0, reassign: Reassign::All, hits_required: 1 }
+        SimParams { sample_dt: 1.0, time_limit: 3600.0, reassign: Reassign::All, hits_required: 1 }
     }
 }
 
@@ -203,7 +205,7 @@ pub struct Uav {
     pub id: String,
     /// Initial position (m), inside the region.
     pub position: Vec2,
-    /// Initial heading (rad).
+    /// Initial heading (rad), in (−π, π] (reduced at validation).
     pub heading: f64,
     /// Constant speed `V` (m/s), > 0.
     pub speed: f64,
