@@ -69,6 +69,17 @@ use std::str::FromStr;
 
 /// Largest position error (m) a checked construction may have: at joins and at its end.
 pub const POSITION_TOLERANCE: f64 = 1e-9;
+/// Relative part of the position tolerance (per metre of `r_min` plus trajectory length): the
+/// rounding of pieces whose radius or length is huge (`r_min = 1e9` m gives position errors of
+/// order 1e-7 m), far below anything that could hide a gap.
+pub const RELATIVE_POSITION_TOLERANCE: f64 = 1e-14;
+
+/// The position tolerance (m) of a check at scale `scale` (m): [`POSITION_TOLERANCE`], or
+/// [`RELATIVE_POSITION_TOLERANCE`] `· scale` where that is larger.
+pub fn position_tolerance(scale: f64) -> f64 {
+    let rel = RELATIVE_POSITION_TOLERANCE * scale;
+    if rel.is_finite() { POSITION_TOLERANCE.max(rel) } else { POSITION_TOLERANCE }
+}
 /// Largest heading error (rad) a checked construction may have: at joins and at its end.
 pub const HEADING_TOLERANCE: f64 = 1e-9;
 /// Relative slack on the curvature bound: `|kappa| <= (1 + CURVATURE_TOLERANCE) / r_min`.
@@ -309,6 +320,7 @@ pub(crate) fn check_pieces(
         return Err(TrajectoryError::BadRadius(r_min));
     }
     let kappa_max = (1.0 + CURVATURE_TOLERANCE) / r_min;
+    let tol = position_tolerance(r_min + pieces.iter().map(|p| p.length.abs()).sum::<f64>());
     let mut at = start;
     for (i, p) in pieces.iter().enumerate() {
         if !(p.start.is_finite() && p.heading.is_finite() && p.length.is_finite() && p.curvature.is_finite()) {
@@ -316,7 +328,7 @@ pub(crate) fn check_pieces(
         }
         let gap = p.start.dist(at.position);
         let heading_gap = wrap_angle(p.heading - at.heading).abs();
-        if gap > POSITION_TOLERANCE || heading_gap > HEADING_TOLERANCE {
+        if gap > tol || heading_gap > HEADING_TOLERANCE {
             return Err(if i == 0 {
                 TrajectoryError::Start { gap, heading_gap }
             } else {
@@ -336,7 +348,7 @@ pub(crate) fn check_pieces(
     }
     let gap = at.position.dist(end);
     let heading_gap = end_heading.map_or(0.0, |h| wrap_angle(h - at.heading).abs());
-    if gap > POSITION_TOLERANCE || heading_gap > HEADING_TOLERANCE || gap.is_nan() || heading_gap.is_nan() {
+    if gap > tol || heading_gap > HEADING_TOLERANCE || gap.is_nan() || heading_gap.is_nan() {
         return Err(TrajectoryError::End { gap, heading_gap });
     }
     Ok(())
@@ -652,18 +664,21 @@ impl Trajectory {
     /// Checks that the trajectory passes through every waypoint with its heading, in order: each
     /// must be the end of some piece after the previous one's (to the tolerances).
     pub fn check_waypoints(&self, waypoints: &[Waypoint]) -> Result<(), TrajectoryError> {
+        // The largest arc radius sets the rounding scale, as `r_min` does in `check`.
+        let r_max = self.pieces.iter().filter(|p| p.curvature != 0.0).map(|p| p.radius()).fold(0.0, f64::max);
+        let tol = position_tolerance(self.length() + r_max);
         let mut next_piece = 0;
         for (index, w) in waypoints.iter().enumerate() {
             let found = (next_piece..self.pieces.len()).find(|&i| {
                 let e = self.pieces[i].end();
-                e.position.dist(w.position) <= POSITION_TOLERANCE
+                e.position.dist(w.position) <= tol
                     && wrap_angle(e.heading - w.heading).abs() <= HEADING_TOLERANCE
             });
             match found {
                 Some(i) => next_piece = i + 1,
                 None if index == 0
                     && next_piece == 0
-                    && self.start.position.dist(w.position) <= POSITION_TOLERANCE
+                    && self.start.position.dist(w.position) <= tol
                     && wrap_angle(self.start.heading - w.heading).abs() <= HEADING_TOLERANCE => {}
                 None => {
                     return Err(TrajectoryError::Waypoint { index, position: w.position, heading: w.heading });
