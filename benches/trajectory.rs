@@ -206,7 +206,8 @@ fn report_layouts(n: usize) {
                 Construction::Eq8 => 2,
                 Construction::Eq9 => 3,
                 Construction::Dubins(_) if !is_last => 4,
-                Construction::Dubins(_) => 5,
+                // Paper-mode chains hold no loiter circle; counted with the final Dubins words.
+                Construction::Dubins(_) | Construction::Hold => 5,
             };
             by_kind[kind].push(x);
         }
