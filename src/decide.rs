@@ -183,21 +183,11 @@ pub fn keep_out(
 /// Widening of a piece's bounding box (m): far above the rounding of the positions it bounds.
 const BOX_MARGIN: f64 = 1e-6;
 
-/// A box `[x_min, y_min, x_max, y_max]` (m) holding every point of the piece: its end points' box
-/// for a line; for an arc, the box of the points within `length / 2` of its middle point,
-/// clipped to its circle's box.
+/// [`corridor::piece_box`](crate::trajectory::corridor::piece_box) widened by [`BOX_MARGIN`].
 fn piece_box(p: &crate::trajectory::Piece) -> [f64; 4] {
+    let [x0, y0, x1, y1] = crate::trajectory::corridor::piece_box(p);
     let m = BOX_MARGIN;
-    let e = p.end().position;
-    if p.curvature == 0.0 {
-        return [p.start.x.min(e.x) - m, p.start.y.min(e.y) - m, p.start.x.max(e.x) + m, p.start.y.max(e.y) + m];
-    }
-    let mid = p.pose_at(0.5 * p.length).position;
-    let h = 0.5 * p.length + m;
-    let r = 1.0 / p.curvature;
-    let c = Vec2::new(p.start.x - r * p.heading.sin(), p.start.y + r * p.heading.cos());
-    let ra = r.abs() + m;
-    [(mid.x - h).max(c.x - ra), (mid.y - h).max(c.y - ra), (mid.x + h).min(c.x + ra), (mid.y + h).min(c.y + ra)]
+    [x0 - m, y0 - m, x1 + m, y1 + m]
 }
 
 /// The triangles the segment `a`–`b` meets, sorted, into `buf`: what

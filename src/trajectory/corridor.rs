@@ -37,7 +37,6 @@
 
 use super::{Piece, Segment, Trajectory, Waypoint, dubins_shortest, dubins_to_point};
 use crate::geom::{Pose, Vec2, orient, wrap_angle};
-use std::f64::consts::PI;
 
 /// A portal of a path: the Delaunay edge a path crosses, its window and its midpoint (SPEC §5).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -598,7 +597,6 @@ pub fn corridor_route(start: Pose, portals: &[Portal], target: Vec2, r_min: f64,
     let Nominal { corner, direction, t: nominal_t } = Nominal::new(&pulled, portals);
     let at_param = |w: usize, t: f64| window_point(&portals[w], t);
     let nominal = |w: usize| Pose::new(at_param(w, nominal_t[w]), direction[w]);
-    let _ = &at_param;
 
     // Stage list: None = the start, Some(w) = window w; the target is the end.
     // Nominal chain over the corners.
@@ -895,11 +893,6 @@ fn sub_segment(seg: &Segment, from: Pose, s0: f64, s1: f64) -> Segment {
         offset = b;
     }
     out
-}
-
-/// True if the turn between headings is more than a half turn (used by callers' statistics).
-pub fn is_reversal(a: f64, b: f64) -> bool {
-    wrap_angle(a - b).abs() > 0.5 * PI
 }
 
 #[cfg(test)]
