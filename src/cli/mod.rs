@@ -46,15 +46,10 @@ enum Command {
         /// Assignment solver.
         #[arg(long, default_value = "exact")]
         solver: SolverArg,
-        /// Time budget of the vehicle-pattern table (s; `inf`: none). Rows not computed in time
-        /// are listed as such; the optimum is never subject to it.
-        #[arg(long, value_name = "SECONDS", default_value_t = assignment::PATTERN_BUDGET_S, value_parser = parse_budget)]
-        pattern_budget: f64,
-        /// Also write ground-station files: geojson, qgc, wpl (comma-separated).
-        #[arg(long, value_delimiter = ',', value_parser = ground::parse_format, value_name = "FORMATS")]
-        export: Vec<ExportFormat>,
         #[command(flatten)]
-        geo: ground::GeoFlags,
+        budget: BudgetFlag,
+        #[command(flatten)]
+        export_flags: ExportFlags,
         /// Most track samples the simulation may record (all UAVs together); a run that would
         /// pass it is refused (exit 2).
         #[arg(long, default_value_t = DEFAULT_MAX_SAMPLES)]
@@ -74,15 +69,10 @@ enum Command {
         /// Assignment solver.
         #[arg(long, default_value = "exact")]
         solver: SolverArg,
-        /// Time budget of the vehicle-pattern table (s; `inf`: none). Rows not computed in time
-        /// are listed as such; the optimum is never subject to it.
-        #[arg(long, value_name = "SECONDS", default_value_t = assignment::PATTERN_BUDGET_S, value_parser = parse_budget)]
-        pattern_budget: f64,
-        /// Also write ground-station files: geojson, qgc, wpl (comma-separated).
-        #[arg(long, value_delimiter = ',', value_parser = ground::parse_format, value_name = "FORMATS")]
-        export: Vec<ExportFormat>,
         #[command(flatten)]
-        geo: ground::GeoFlags,
+        budget: BudgetFlag,
+        #[command(flatten)]
+        export_flags: ExportFlags,
     },
     /// The objective of every vehicle pattern (paper Fig. 9) as a table on stdout.
     Assign {
@@ -91,10 +81,8 @@ enum Command {
         /// Assignment solver: exact, or brute (enumerates all M^N assignments; refused when large).
         #[arg(long, default_value = "exact")]
         solver: SolverArg,
-        /// Time budget of the vehicle-pattern table (s; `inf`: none). Rows not computed in time
-        /// are listed as such; the optimum is never subject to it.
-        #[arg(long, value_name = "SECONDS", default_value_t = assignment::PATTERN_BUDGET_S, value_parser = parse_budget)]
-        pattern_budget: f64,
+        #[command(flatten)]
+        budget: BudgetFlag,
     },
     /// Fly the mission: pop-up threats, replans, strikes, reassignments → sim.json, tracks.csv.
     Simulate {
@@ -230,6 +218,25 @@ enum BenchCommand {
     },
 }
 
+/// `--pattern-budget`, shared by `mission`, `plan` and `assign`.
+#[derive(clap::Args, Debug, Clone, Copy)]
+struct BudgetFlag {
+        /// Time budget of the vehicle-pattern table (s; `inf`: none). Rows not computed in time
+        /// are listed as such; the optimum is never subject to it.
+        #[arg(long, value_name = "SECONDS", default_value_t = assignment::PATTERN_BUDGET_S, value_parser = parse_budget)]
+        pattern_budget: f64,
+}
+
+/// `--export` and its geographic options, shared by `mission` and `plan`.
+#[derive(clap::Args, Debug, Clone)]
+struct ExportFlags {
+        /// Also write ground-station files: geojson, qgc, wpl (comma-separated).
+        #[arg(long, value_delimiter = ',', value_parser = ground::parse_format, value_name = "FORMATS")]
+        export: Vec<ExportFormat>,
+        #[command(flatten)]
+        geo: ground::GeoFlags,
+}
+
 /// The `--solver` values.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum SolverArg {
@@ -317,12 +324,12 @@ fn run(cli: &Cli) -> Result<(), Failure> {
     let progress = Progress::new(cli.quiet);
     let figures = FigureOptions { heat_map: cli.heat_map, ..FigureOptions::default() };
     match &cli.command {
-        Command::Mission { scenario, out, solver, pattern_budget, export, geo, max_samples, max_record_threats } => {
+        Command::Mission { scenario, out, solver, budget, export_flags, max_samples, max_record_threats } => {
             check_out_dir(out)?;
             let s = load(scenario.as_deref(), cli.quiet)?;
             let solver = Solver::from(*solver);
             progress.stage("planning");
-            let opts = plan_options(solver, *pattern_budget);
+            let opts = plan_options(solver, budget.pattern_budget);
             let plan = plan_mission_with(&s, &opts).map_err(decide_failure)?;
             let sim = run_simulation(&s, &SimOptions {
                 solver,
@@ -334,39 +341,39 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             progress.stage("rendering");
             let mut files = plan_files(&plan, &figures);
             files.extend(sim_files(&sim, &figures));
-            let exports = ground::extend(&mut files, &plan, export, geo)?;
+            let exports = ground::extend(&mut files, &plan, &export_flags.export, &export_flags.geo)?;
             progress.stage("writing");
             write(out, &files)?;
             progress.finish();
             if !cli.quiet {
                 print_plan_summary(&plan);
                 print_sim_summary(&sim);
-                ground::print_reports(&exports, geo, plan.timings.total);
+                ground::print_reports(&exports, &export_flags.geo, plan.timings.total);
                 print_written(out, &files);
             }
             Ok(())
         }
-        Command::Plan { scenario, out, solver, pattern_budget, export, geo } => {
+        Command::Plan { scenario, out, solver, budget, export_flags } => {
             check_out_dir(out)?;
             let s = load(scenario.as_deref(), cli.quiet)?;
             let solver = Solver::from(*solver);
             progress.stage("planning");
-            let plan = plan_mission_with(&s, &plan_options(solver, *pattern_budget)).map_err(decide_failure)?;
+            let plan = plan_mission_with(&s, &plan_options(solver, budget.pattern_budget)).map_err(decide_failure)?;
             warn(cli.quiet, uavcoop::decide::route_notes(&s, &plan.decision.routes, None));
             progress.stage("rendering");
             let mut files = plan_files(&plan, &figures);
-            let exports = ground::extend(&mut files, &plan, export, geo)?;
+            let exports = ground::extend(&mut files, &plan, &export_flags.export, &export_flags.geo)?;
             progress.stage("writing");
             write(out, &files)?;
             progress.finish();
             if !cli.quiet {
                 print_plan_summary(&plan);
-                ground::print_reports(&exports, geo, plan.timings.total);
+                ground::print_reports(&exports, &export_flags.geo, plan.timings.total);
                 print_written(out, &files);
             }
             Ok(())
         }
-        Command::Assign { scenario, solver, pattern_budget } => {
+        Command::Assign { scenario, solver, budget } => {
             let s = load(scenario.as_deref(), cli.quiet)?;
             progress.stage("planning paths");
             let (mut planner, _, _) = uavcoop::plan::plan_paths(&s).map_err(|e| Failure::Input(e.into()))?;
@@ -380,7 +387,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             let (problem, best) = d.assignment.as_ref().context("an assignment decision has an assignment")?;
             let (rows, missing) = match solver {
                 Solver::Exact => {
-                    let t = assignment::pattern_table_within(problem, &plan_options(solver, *pattern_budget).patterns);
+                    let t = assignment::pattern_table_within(problem, &plan_options(solver, budget.pattern_budget).patterns);
                     let missing = t.missing_patterns();
                     (t.rows, missing)
                 }
