@@ -56,6 +56,10 @@ pub const SAFE_DISTANCE_FACTOR: f64 = 0.15;
 /// `no_fly_radius` as a fraction of the mean threat spacing.
 pub const NO_FLY_FACTOR: f64 = 0.25;
 
+/// Most UAVs, targets, threats or pop-ups one call generates (each): ten million threats hold
+/// 240 MB before planning; a larger count is a typo far more often than a wish.
+pub const MAX_ITEMS: usize = 10_000_000;
+
 /// What to generate. `Default`: the paper's mission size — 6 UAVs, 4 targets, 40 threats,
 /// 2 pop-ups, seed 0, an 8000 × 6000 m region, no clusters.
 #[derive(Clone, Debug, PartialEq)]
@@ -112,6 +116,14 @@ pub enum GenerateError {
         Short(.0.x), Short(.0.y), Short(MIN_COORDINATE), Short(MAX_COORDINATE)
     )]
     BadSize(Vec2),
+    /// More UAVs, targets, threats or pop-ups than [`MAX_ITEMS`].
+    #[error("{what} = {n}: at most {MAX_ITEMS} can be generated")]
+    TooMany {
+        /// The parameter.
+        what: &'static str,
+        /// Its value.
+        n: usize,
+    },
     /// The clustered fraction is outside `[0, 1]`.
     #[error("clustered = {0}: must be in [0, 1]")]
     BadClustered(f64),
@@ -147,6 +159,11 @@ pub fn generate(p: &GenerateParams) -> Result<Scenario, GenerateError> {
     }
     if p.targets == 0 {
         return Err(GenerateError::NoTargets);
+    }
+    for (what, n) in [("uavs", p.uavs), ("targets", p.targets), ("threats", p.threats), ("popups", p.popups)] {
+        if n > MAX_ITEMS {
+            return Err(GenerateError::TooMany { what, n });
+        }
     }
     let (w, h) = (p.size.x, p.size.y);
     // Every derived value (spacing, distances, coordinates) is then finite and representable.

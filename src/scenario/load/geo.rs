@@ -6,7 +6,7 @@
 //! [`POSITION_AGREEMENT_M`]: that is how `plan.json` echoes a geographic scenario (local
 //! position and `lat_lon` side by side), and it must load back; `position` is then used as is.
 
-use super::{Invalid, Loc, Num, RawOrigin, RawRegion, bad, fmt_vec, missing};
+use super::{Invalid, Loc, Num, RawOrigin, RawRegion, Short, bad, fmt_vec, missing};
 use crate::geo::{GeoError, LatLon, Origin, Projection, check_lat_lon};
 use crate::geom::Vec2;
 use crate::scenario::Region;
@@ -69,7 +69,8 @@ pub(super) fn located(
                     loc,
                     fmt_ll(ll),
                     &format!(
-                        "lies {gap:.3} m from position = {}; give one of `position` and `lat_lon`",
+                        "lies {} m from position = {}; give one of `position` and `lat_lon`",
+                        Short((gap * 1e3).round() / 1e3),
                         fmt_vec(p)
                     ),
                 ))
