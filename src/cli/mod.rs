@@ -18,9 +18,6 @@ use uavcoop::export::{self, json};
 use uavcoop::sim::{DEFAULT_MAX_RECORD_THREATS, DEFAULT_MAX_SAMPLES, SimOptions, SimProgress, SimResult, simulate_with_progress};
 use uavcoop::scenario::{self, Format, Scenario, ScenarioError};
 
-/// The paper's mission (SPEC §8), the default input of every command.
-const PAPER_SCENARIO: &str = include_str!("../../scenarios/paper.toml");
-
 #[derive(Parser, Debug)]
 #[command(name = "uavcoop", version, about = "Cooperative UAV mission planner (Zhu, Sun & Zhou, JGCD 2005)")]
 struct Cli {
@@ -656,7 +653,7 @@ fn print_sim_summary(sim: &SimResult) {
 fn load(path: Option<&Path>, quiet: bool) -> Result<Scenario, Failure> {
     let r: Result<Scenario, ScenarioError> = match path {
         Some(p) => scenario::load_file(p),
-        None => scenario::load_str(PAPER_SCENARIO, Format::Toml),
+        None => Ok(scenario::paper()),
     };
     let s = r.map_err(|e| Failure::Input(e.into()))?;
     if !quiet {

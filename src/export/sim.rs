@@ -13,7 +13,7 @@ use serde::ser::{SerializeMap, Serializer};
 use serde::Serialize;
 
 /// A JSON object with keys in the given order.
-struct Ordered<V>(Vec<(String, V)>);
+pub struct Ordered<V>(Vec<(String, V)>);
 
 impl<V: Serialize> Serialize for Ordered<V> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
@@ -25,8 +25,9 @@ impl<V: Serialize> Serialize for Ordered<V> {
     }
 }
 
+/// A flying UAV's pose and target at a decision.
 #[derive(Serialize)]
-struct UavStateDoc<'a> {
+pub struct UavStateDoc<'a> {
     id: &'a str,
     position: Vec2,
     heading: f64,
@@ -35,9 +36,11 @@ struct UavStateDoc<'a> {
     lat_lon: Option<LatLon>,
 }
 
+/// One event of `sim.json`'s `events` (FORMATS.md), tagged by `kind`.
 #[derive(Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
-enum EventDoc<'a> {
+#[allow(missing_docs)]
+pub enum EventDoc<'a> {
     PopupDetected {
         t: f64,
         popup: usize,
@@ -90,8 +93,9 @@ enum EventDoc<'a> {
     },
 }
 
+/// `sim.json`'s `summary` (FORMATS.md): maps keyed by id, in scenario order.
 #[derive(Serialize)]
-struct SummaryDoc<'a> {
+pub struct SummaryDoc<'a> {
     status: EndStatus,
     reason: &'static str,
     end_time: f64,
@@ -127,7 +131,7 @@ pub const SIM_NOTES: [&str; 4] = [
 
 /// The state and outcome of one replan or reassignment: enough to recompute it from scratch.
 #[derive(Serialize)]
-struct DecisionDoc<'a> {
+pub struct DecisionDoc<'a> {
     /// Every threat known at that moment.
     threats: Located<'a, Threat>,
     /// The targets still alive.
@@ -174,9 +178,40 @@ pub fn sim_json(r: &SimResult) -> Vec<u8> {
     let plan = PlanDoc::new(&r.initial);
     let proj = s.origin.map(Projection::new);
     let proj = proj.as_ref();
+    let tracks = Ordered(
+        r.tracks
+            .iter()
+            .enumerate()
+            .map(|(i, tr)| {
+                (s.uavs[i].id.clone(), tr.iter().map(|x| [x.t, x.pose.position.x, x.pose.position.y, x.pose.heading]).collect())
+            })
+            .collect(),
+    );
+    let tracks_lat_lon = proj.map(|p| {
+        Ordered(
+            r.tracks
+                .iter()
+                .enumerate()
+                .map(|(i, tr)| {
+                    let ll = tr.iter().map(|x| p.to_geo(x.pose.position)).zip(tr);
+                    (s.uavs[i].id.clone(), ll.map(|(g, x)| [x.t, g.lat, g.lon]).collect())
+                })
+                .collect(),
+        )
+    });
+    let mut notes = scenario_notes(s);
+    notes.extend(SIM_NOTES.iter().map(|n| n.to_string()));
+    notes.extend(r.notes());
+    to_bytes(&SimDoc { scenario: s, notes, plan, events: event_docs(r), tracks, tracks_lat_lon, summary: summary_doc(r) })
+}
+
+/// `sim.json`'s `events`, in order.
+pub fn event_docs(r: &SimResult) -> Vec<EventDoc<'_>> {
+    let s = &r.scenario;
+    let proj = s.origin.map(Projection::new);
+    let proj = proj.as_ref();
     let uid = |i: usize| s.uavs[i].id.as_str();
-    let events = r
-        .events
+    r.events
         .iter()
         .map(|e| {
             let t = e.t;
@@ -211,31 +246,15 @@ pub fn sim_json(r: &SimResult) -> Vec<u8> {
                 EventKind::End { status } => EventDoc::End { t, status: *status, reason: status.reason() },
             }
         })
-        .collect();
-    let tracks = Ordered(
-        r.tracks
-            .iter()
-            .enumerate()
-            .map(|(i, tr)| {
-                (s.uavs[i].id.clone(), tr.iter().map(|x| [x.t, x.pose.position.x, x.pose.position.y, x.pose.heading]).collect())
-            })
-            .collect(),
-    );
-    let tracks_lat_lon = proj.map(|p| {
-        Ordered(
-            r.tracks
-                .iter()
-                .enumerate()
-                .map(|(i, tr)| {
-                    let ll = tr.iter().map(|x| p.to_geo(x.pose.position)).zip(tr);
-                    (s.uavs[i].id.clone(), ll.map(|(g, x)| [x.t, g.lat, g.lon]).collect())
-                })
-                .collect(),
-        )
-    });
+        .collect()
+}
+
+/// `sim.json`'s `summary`.
+pub fn summary_doc(r: &SimResult) -> SummaryDoc<'_> {
+    let s = &r.scenario;
     let sm = &r.summary;
     let per_uav = |v: &[f64]| Ordered(s.uavs.iter().zip(v).map(|(u, &x)| (u.id.clone(), x)).collect());
-    let summary = SummaryDoc {
+    SummaryDoc {
         status: sm.status,
         reason: sm.status.reason(),
         end_time: sm.end_time,
@@ -247,9 +266,5 @@ pub fn sim_json(r: &SimResult) -> Vec<u8> {
         exposure: per_uav(&sm.exposure),
         fate: Ordered(s.uavs.iter().zip(&sm.fate).map(|(u, &f)| (u.id.clone(), f)).collect()),
         _s: std::marker::PhantomData,
-    };
-    let mut notes = scenario_notes(s);
-    notes.extend(SIM_NOTES.iter().map(|n| n.to_string()));
-    notes.extend(r.notes());
-    to_bytes(&SimDoc { scenario: s, notes, plan, events, tracks, tracks_lat_lon, summary })
+    }
 }

@@ -20,6 +20,14 @@ pub use load::{
 use crate::geom::Vec2;
 use serde::{Deserialize, Serialize};
 
+/// The paper's mission (SPEC §8) as a scenario file: the default input of every command.
+pub const PAPER_TOML: &str = include_str!("../../scenarios/paper.toml");
+
+/// The paper's mission (SPEC §8), validated.
+pub fn paper() -> Scenario {
+    load_str(PAPER_TOML, Format::Toml).expect("the built-in paper scenario is valid")
+}
+
 /// A mission scenario, validated. Build one with [`load_str`] / [`load_file`] (or
 /// [`Scenario::validate`] from a [`RawScenario`]).
 ///

@@ -37,8 +37,26 @@ pub use chart::fig9_objective;
 pub use figures::{fig2_triangulation, fig3_graph, fig8_scenario, fig10_trajectories, fig11_replan};
 pub use writer::well_formed;
 
-#[allow(unused_imports)] // for the docs
 use crate::{decide::MissionPlan, sim::SimResult};
+
+/// The figures of a t = 0 plan as the CLI writes them, `(file name, SVG)`: paper Figs. 2, 3, 8,
+/// 9 and 10, rendered in parallel, in this fixed order.
+pub fn plan_figures(p: &MissionPlan, o: &FigureOptions) -> Vec<(&'static str, String)> {
+    use rayon::prelude::*;
+    let figures: [(&'static str, fn(&MissionPlan, &FigureOptions) -> String); 5] = [
+        ("fig2-triangulation.svg", fig2_triangulation),
+        ("fig3-graph.svg", fig3_graph),
+        ("fig8-scenario.svg", fig8_scenario),
+        ("fig9-objective.svg", fig9_objective),
+        ("fig10-trajectories.svg", fig10_trajectories),
+    ];
+    figures.par_iter().map(|&(name, draw)| (name, draw(p, o))).collect()
+}
+
+/// The figure of a simulation as the CLI writes it, `(file name, SVG)`: paper Fig. 11.
+pub fn sim_figures(r: &SimResult, o: &FigureOptions) -> Vec<(&'static str, String)> {
+    vec![("fig11-replan.svg", fig11_replan(r, o))]
+}
 
 /// Options of every figure.
 #[derive(Clone, Copy, Debug, PartialEq)]
