@@ -39,6 +39,9 @@ impl Agent {
 pub enum Targeting<'a> {
     /// Solve the assignment (Eq. 4) among the decision's targets.
     Assign(Solver),
+    /// Assign by a policy ([`assignment::Policy`]; `Eq3` is [`Targeting::Assign`]) among the
+    /// decision's targets.
+    Policy(assignment::Policy, Solver),
     /// Keep, per agent, its current target (index in `scenario.targets`); an agent whose target is
     /// not among the decision's targets gets no route.
     Keep(&'a [usize]),
@@ -348,12 +351,17 @@ pub fn plan_mission(s: &Scenario, solver: Solver) -> Result<MissionPlan, DecideE
 
 /// Plan a scenario's t = 0 decision with `opts`.
 pub fn plan_mission_with(s: &Scenario, opts: &PlanOptions) -> Result<MissionPlan, DecideError> {
+    plan_mission_by(s, opts, assignment::Policy::Eq3)
+}
+
+/// [`plan_mission_with`], the t = 0 assignment made by `policy` (the pattern table is Eq. 3's).
+pub fn plan_mission_by(s: &Scenario, opts: &PlanOptions, policy: assignment::Policy) -> Result<MissionPlan, DecideError> {
     let solver = opts.solver;
     let clock = Instant::now();
     let mut planner = Planner::for_scenario(s)?;
     let agents = Agent::initial(s);
     let targets: Vec<usize> = (0..s.targets.len()).collect();
-    let decision = planner.decide(s, &agents, &targets, Targeting::Assign(solver))?;
+    let decision = planner.decide(s, &agents, &targets, Targeting::Policy(policy, solver))?;
     let t_patterns = Instant::now();
     let (patterns, patterns_missing) = match &decision.assignment {
         Some((problem, _)) => {
@@ -472,7 +480,12 @@ impl Planner {
 
         let t_assign = Instant::now();
         let (columns, assignment): (Vec<Option<usize>>, _) = match targeting {
-            Targeting::Assign(solver) => {
+            Targeting::Assign(_) | Targeting::Policy(..) => {
+                let (policy, solver) = match targeting {
+                    Targeting::Policy(policy, solver) => (policy, solver),
+                    Targeting::Assign(solver) => (assignment::Policy::Eq3, solver),
+                    Targeting::Keep(_) => (assignment::Policy::Eq3, Solver::default()), // not this arm
+                };
                 let costs = &paths.costs;
                 let pairs: Vec<Option<PairCost>> = costs
                     .mu_threat
@@ -488,7 +501,7 @@ impl Planner {
                     scenario.weights.beta,
                     scenario.planner.force_over,
                 )?;
-                let solution = assignment::solve(&problem, solver)?;
+                let solution = assignment::solve_policy(&problem, policy, solver)?;
                 (solution.targets.clone(), Some((problem, solution)))
             }
             Targeting::Keep(current) => {
@@ -528,8 +541,9 @@ impl Planner {
         self.timings.trajectories = t_traj.elapsed().as_secs_f64();
         // The report figures describe the routes and decide nothing: measured after them.
         let t_figures = Instant::now();
+        let measure = self.measure;
         planned.par_iter_mut().enumerate().for_each(|(i, p)| {
-            if let Some((route, mids, col)) = p {
+            if let (true, Some((route, mids, col))) = (measure, p) {
                 let (st, gt) = (&graph.start_triangles[i], &graph.target_triangles[*col]);
                 measure_route(route, tri, &graph.no_fly, scenario, &agents[i], mids, st, gt);
             }

@@ -233,6 +233,7 @@ pub fn generate(p: &GenerateParams) -> Result<Scenario, GenerateError> {
             ..PlannerParams::default()
         },
         simulation: SimParams::default(),
+        attrition: None,
         uavs,
         targets,
         threats,

@@ -7,9 +7,11 @@
 //! The pipeline, one module per stage (see ARCHITECTURE.md):
 //! [`scenario`] → [`field`] → [`triangulation`] → [`graph`] → [`search`] → [`plan`] →
 //! [`assignment`] → [`trajectory`] → [`sim`] → [`export`]; [`geo`] maps local metres to WGS84.
+//! [`batch`] runs many seeded missions with attrition on top of them.
 
 pub mod airspace;
 pub mod assignment;
+pub mod batch;
 pub mod decide;
 pub mod export;
 pub mod field;

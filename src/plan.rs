@@ -128,6 +128,9 @@ pub struct Planner {
     pub field: ThreatField,
     /// Stage times of the last operations.
     pub timings: Timings,
+    /// Whether [`Planner::decide`] fills the routes' report figures (quality, keep-out; true
+    /// by default). They decide nothing: a batch of runs that reads only outcomes turns them off.
+    pub measure: bool,
 }
 
 impl Planner {
@@ -140,7 +143,7 @@ impl Planner {
         let field = ThreatField::new(threats);
         let t_field = clock.elapsed().as_secs_f64();
         let timings = Timings { triangulation: t_tri, threat_field: t_field, total: t_tri + t_field, ..Timings::default() };
-        Ok(Planner { region, params, triangulation, field, timings })
+        Ok(Planner { region, params, triangulation, field, timings, measure: true })
     }
 
     /// The planner of a scenario's t = 0 state.

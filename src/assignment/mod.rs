@@ -62,8 +62,10 @@ pub mod brute;
 pub mod exact;
 mod flow;
 pub mod patterns;
+pub mod policy;
 
 pub use brute::{BRUTE_FORCE_LIMIT, brute_force_size, pattern_table_brute, solve_brute};
+pub use policy::{Policy, solve_policy};
 pub use exact::{SearchStats, solve_exact, solve_exact_with_stats};
 pub use patterns::{
     MissingPatterns, PATTERN_BUDGET_S, PATTERN_LIMIT, PATTERN_LIST_LIMIT, PatternTable, TableOptions,

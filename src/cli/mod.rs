@@ -1,5 +1,6 @@
 //! Command-line interface: raw flags → validated settings → library calls → files.
 
+mod batch;
 mod bench;
 mod quality;
 mod ground;
@@ -140,6 +141,11 @@ enum Command {
         #[command(flatten)]
         geo: ground::GeoFlags,
     },
+    /// Many seeded missions with attrition: policies compared over swept parameters →
+    /// runs.csv, summary.csv (95 % Wilson intervals), plots.
+    Batch(batch::BatchArgs),
+    /// Join the outputs of `batch --shard i/K` runs into the files one run writes.
+    BatchMerge(batch::MergeArgs),
     /// Print benchmark figures (use a release build).
     Bench {
         #[command(subcommand)]
@@ -215,6 +221,19 @@ enum BenchCommand {
         /// Time budget of each pattern table (s).
         #[arg(long, value_name = "SECONDS", default_value_t = assignment::PATTERN_BUDGET_S, value_parser = parse_budget)]
         pattern_budget: f64,
+    },
+    /// Batch runs per second (paper mission; a generated mission) with attrition.
+    Batch {
+        /// Runs of the paper mission (the generated mission gets a fiftieth, at least 20).
+        #[arg(long, default_value_t = 5000)]
+        runs: u64,
+        #[arg(long, default_value_t = 10_000)]
+        threats: usize,
+        #[arg(long, default_value_t = 50)]
+        uavs: usize,
+        /// Hazard per unit of exposure.
+        #[arg(long, default_value_t = 2.5e8)]
+        kappa: f64,
     },
 }
 
@@ -447,6 +466,8 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             Ok(())
         }
         Command::Export { result, format, out, geo } => ground::run(result, format, out, geo, cli.quiet),
+        Command::Batch(args) => batch::run(args, cli.quiet),
+        Command::BatchMerge(args) => batch::merge(args, cli.quiet),
         Command::Bench { what } => match *what {
             BenchCommand::Plan { threats, uavs, targets, runs, seed } => {
                 bench::plan(threats, uavs, targets, runs.max(1), seed).map_err(Failure::Internal)
@@ -473,6 +494,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                 }
                 Ok(())
             }
+            BenchCommand::Batch { runs, threats, uavs, kappa } => batch::bench(runs, threats, uavs, kappa).map_err(Failure::Internal),
             BenchCommand::Export { threats, uavs, targets, runs, seed } => {
                 ground::bench(threats, uavs, targets, runs, seed).map_err(Failure::Internal)
             }

@@ -61,6 +61,17 @@ enum EventDoc<'a> {
         uav: &'a str,
         target: &'a str,
         effective: bool,
+        /// With `[attrition]`: whether the strike hit (probability `p_kill`).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        hit: Option<bool>,
+    },
+    Loss {
+        t: f64,
+        uav: &'a str,
+        position: Vec2,
+        /// With a scenario origin: `position` as `[lat, lon]`.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        lat_lon: Option<LatLon>,
     },
     TargetDestroyed {
         t: f64,
@@ -191,8 +202,11 @@ pub fn sim_json(r: &SimResult) -> Vec<u8> {
                     by_lat_lon: proj.and_then(|p| by_position.map(|b| p.to_geo(b))),
                 },
                 EventKind::Replan(rec) => EventDoc::Replan { t, decision: DecisionDoc::new(s, rec, proj) },
-                EventKind::Strike { uav, target, effective } => {
-                    EventDoc::Strike { t, uav: uid(*uav), target: &s.targets[*target].id, effective: *effective }
+                EventKind::Strike { uav, target, effective, hit } => {
+                    EventDoc::Strike { t, uav: uid(*uav), target: &s.targets[*target].id, effective: *effective, hit: *hit }
+                }
+                EventKind::Loss { uav, position } => {
+                    EventDoc::Loss { t, uav: uid(*uav), position: *position, lat_lon: proj.map(|p| p.to_geo(*position)) }
                 }
                 EventKind::TargetDestroyed { target } => EventDoc::TargetDestroyed { t, target: &s.targets[*target].id },
                 EventKind::Reassign { record, objective } => {

@@ -19,6 +19,7 @@ impl Serialize for Scenario {
             weights,
             planner,
             simulation,
+            attrition,
             uavs,
             targets,
             threats,
@@ -28,7 +29,7 @@ impl Serialize for Scenario {
         } = self;
         let proj = origin.map(Projection::new);
         let proj = proj.as_ref();
-        let mut st = s.serialize_struct("Scenario", 9 + usize::from(origin.is_some()))?;
+        let mut st = s.serialize_struct("Scenario", 9 + usize::from(origin.is_some()) + usize::from(attrition.is_some()))?;
         st.serialize_field("name", name)?;
         if let Some(o) = origin {
             st.serialize_field("origin", o)?;
@@ -37,6 +38,9 @@ impl Serialize for Scenario {
         st.serialize_field("weights", weights)?;
         st.serialize_field("planner", planner)?;
         st.serialize_field("simulation", simulation)?;
+        if let Some(a) = attrition {
+            st.serialize_field("attrition", a)?;
+        }
         st.serialize_field("uav", &Located::new(uavs, proj, |u| u.position))?;
         st.serialize_field("target", &Located::new(targets, proj, |t| t.position))?;
         st.serialize_field("threat", &Located::new(threats, proj, |t| t.position))?;

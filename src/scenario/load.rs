@@ -25,7 +25,7 @@ mod write;
 
 pub use angle::MAX_HEADING_RAD;
 
-use super::{ForceOver, Popup, TrajectoryMode, Reassign, Region, Scenario, Target, Threat, Uav, Weights};
+use super::{Attrition, ForceOver, Popup, TrajectoryMode, Reassign, Region, Scenario, Target, Threat, Uav, Weights};
 use super::{ALTITUDE_BASE, ALTITUDE_STEP, PlannerParams, SimParams};
 use crate::geo::{LatLon, Projection};
 use crate::geom::Vec2;
@@ -90,6 +90,8 @@ pub struct RawScenario {
     pub planner: Option<RawPlanner>,
     /// `[simulation]`.
     pub simulation: Option<RawSimulation>,
+    /// `[attrition]` (optional): losses and strike failures.
+    pub attrition: Option<RawAttrition>,
     /// `[[uav]]`.
     #[serde(default)]
     pub uav: Vec<RawUav>,
@@ -174,6 +176,18 @@ pub struct RawSimulation {
     /// Strikes to destroy a target (read as a signed integer so that 0 and negatives get a
     /// validation message rather than a type error).
     pub hits_required: Option<i64>,
+}
+
+/// `[attrition]` as written.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "an [attrition] table")]
+pub struct RawAttrition {
+    /// Hazard per unit of exposure (m⁴ / (strength · s)); required.
+    pub kappa: Option<f64>,
+    /// Kill probability of one strike (default 1).
+    pub p_kill: Option<f64>,
+    /// Seed of the draws (default 0; read signed so that negatives get a validation message).
+    pub seed: Option<i64>,
 }
 
 /// `[[uav]]` as written.
@@ -579,6 +593,30 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
         }
     }
 
+    let attrition = match &raw.attrition {
+        None => None,
+        Some(a) => {
+            let t = Loc::top("attrition");
+            let kappa = a.kappa.ok_or_else(|| missing(t.at("kappa"), "give `kappa` (hazard per unit of exposure, >= 0)"))?;
+            let kappa = non_negative(t.at("kappa"), kappa, "m^4 per strength-second of exposure")?;
+            let p_kill = match a.p_kill {
+                Some(p) => {
+                    let p = finite(t.at("p_kill"), p, "probability")?;
+                    if !(0.0..=1.0).contains(&p) {
+                        return Err(bad(t.at("p_kill"), Num(p), "must be a probability in [0, 1]"));
+                    }
+                    p
+                }
+                None => 1.0,
+            };
+            let seed = match a.seed {
+                Some(x) => u64::try_from(x).map_err(|_| bad(t.at("seed"), x, "must be an integer >= 0"))?,
+                None => 0,
+            };
+            Some(Attrition { kappa, p_kill, seed })
+        }
+    };
+
     if raw.uav.is_empty() {
         return Err(missing(Loc::top("uav"), "give at least one [[uav]]"));
     }
@@ -704,7 +742,7 @@ fn validate(raw: &RawScenario) -> Result<Scenario, Invalid> {
         notes.push(DT_IGNORED_NOTE.to_owned());
     }
 
-    Ok(Scenario { name, origin, region, weights, planner, simulation, uavs, targets, threats, popups, altitudes_assigned, notes })
+    Ok(Scenario { name, origin, region, weights, planner, simulation, attrition, uavs, targets, threats, popups, altitudes_assigned, notes })
 }
 
 /// Parse and validate a scenario from text.

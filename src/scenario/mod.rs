@@ -13,7 +13,7 @@ mod load;
 
 pub use crate::geo::Origin;
 pub use load::{
-    DEFAULT_NAME, DEFAULT_REGION, DT_IGNORED_NOTE, Format, MAX_COORDINATE, MAX_HEADING_RAD, MIN_COORDINATE, RawOrigin, RawPopup, RawPlanner, RawRegion, RawScenario, RawSimulation,
+    DEFAULT_NAME, DEFAULT_REGION, DT_IGNORED_NOTE, Format, MAX_COORDINATE, MAX_HEADING_RAD, MIN_COORDINATE, RawOrigin, RawPopup, RawPlanner, RawRegion, RawAttrition, RawScenario, RawSimulation,
     RawTarget, RawThreat, RawUav, RawWeights, ScenarioError, Short, load_file, load_str,
 };
 
@@ -40,6 +40,9 @@ pub struct Scenario {
     pub planner: PlannerParams,
     /// Simulation parameters (SPEC §6).
     pub simulation: SimParams,
+    /// The attrition model (`[attrition]`): UAV losses and strike failures; `None` when the file
+    /// has no such table (no losses, every strike destroys).
+    pub attrition: Option<Attrition>,
     /// The UAVs, in scenario order.
     pub uavs: Vec<Uav>,
     /// The targets, in scenario order.
@@ -195,6 +198,44 @@ pub struct SimParams {
 impl Default for SimParams {
     fn default() -> Self {
         SimParams { sample_dt: 1.0, time_limit: 3600.0, reassign: Reassign::All, hits_required: 1 }
+    }
+}
+
+/// The attrition model of a scenario's `[attrition]` table (issue 12).
+///
+/// A UAV is lost when its exposure `∫ J dt` (strength · s / m⁴) reaches `E / kappa`, with
+/// `E ~ Exp(1)` drawn per UAV and run: a hazard rate `kappa · J`, so a flight of exposure `X`
+/// survives with probability `exp(−kappa · X)`. A strike destroys its target with probability
+/// `p_kill`; a target needs `simulation.hits_required` successful strikes. The draws come from
+/// `seed` (see `sim::attrition`).
+///
+/// # Calibration
+///
+/// A straight pass at speed `V` (m/s) at closest distance `d` (m) from one threat of strength `s`
+/// collects, over the whole line, `X = π s / (2 V d³)` (from `∫ dx / (x² + d²)² = π / (2 d³)`).
+/// For `s = 1`, `d = 500 m` and the paper mission's `V = 30 m/s`: `X = 4.19e-10`, so
+/// `kappa = −ln(P) / X`: a survival probability `P = 0.9` of that pass is `kappa = 2.5e8`,
+/// `P = 0.5` is `kappa = 1.65e9` ([`Attrition::kappa_for_survival`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Attrition {
+    /// Hazard per unit of exposure (m⁴ / (strength · s)), ≥ 0; 0 = no losses.
+    pub kappa: f64,
+    /// Probability that one strike destroys (counts as a hit on) its target, in [0, 1]; default 1.
+    pub p_kill: f64,
+    /// Seed of the draws (the runs of `uavcoop batch` derive their own).
+    pub seed: u64,
+}
+
+impl Attrition {
+    /// Exposure (strength · s / m⁴) of a whole straight pass at closest distance `d` (m) from a
+    /// threat of strength `s`, at speed `v` (m/s): `π s / (2 v d³)`.
+    pub fn straight_pass_exposure(s: f64, d: f64, v: f64) -> f64 {
+        std::f64::consts::PI * s / (2.0 * v * d.powi(3))
+    }
+
+    /// The `kappa` under which that pass is survived with probability `survival` (in (0, 1]).
+    pub fn kappa_for_survival(survival: f64, s: f64, d: f64, v: f64) -> f64 {
+        -survival.ln() / Self::straight_pass_exposure(s, d, v)
     }
 }
 

@@ -93,6 +93,9 @@ const POTENTIAL_SHRINK: f64 = 1e-9;
 /// The incremental state of the waypoint graph (see the module docs).
 #[derive(Clone, Debug)]
 pub struct LiveGraph {
+    /// Whether [`LiveGraph::replan`] fills the routes' report figures (true by default; see
+    /// [`crate::plan::Planner::measure`]).
+    pub measure: bool,
     params: GraphParams,
     edge_verts: Vec<[u32; 2]>,
     edge_eligible: Vec<bool>,
@@ -187,6 +190,7 @@ impl LiveGraph {
         let n_e = tri.num_edges();
         let n_t = tri.num_triangles();
         let mut live = LiveGraph {
+            measure: true,
             params,
             edge_verts: (0..n_e).map(|e| tri.edge(e).map(|v| v as u32)).collect(),
             edge_eligible: (0..n_e).map(|e| g.edge_node[e] != NONE).collect(),
@@ -525,9 +529,10 @@ impl LiveGraph {
             .collect();
         let trajectories_s = clock.elapsed().as_secs_f64();
         let clock = Instant::now();
+        let measure = self.measure;
         planned.par_iter_mut().zip(agents.par_iter()).zip(starts.par_iter()).zip(found.par_iter()).for_each(
             |(((r, agent), st), f)| {
-                if let (Some((route, _)), Some((col, mids, _, _))) = (r.as_mut(), f.as_ref()) {
+                if let (true, Some((route, _)), Some((col, mids, _, _))) = (measure, r.as_mut(), f.as_ref()) {
                     measure_route(route, tri, no_fly, scenario, agent, mids, st, &goals[*col]);
                 }
             },

@@ -55,15 +55,32 @@
 //!   that instant.
 //! - The mission ends with status `completed` (every target destroyed), `no_uav_flying`, or
 //!   `time_limit`.
+//!
+//! # Attrition (`[attrition]`, [`attrition`])
+//!
+//! With an `[attrition]` table a UAV is **lost** at the exact instant its exposure reaches its
+//! drawn budget (a `loss` event with its position; it stops flying), and a strike **hits** with
+//! probability `p_kill` (the `strike` event then carries `hit`; a miss expends the UAV and leaves
+//! the target as it was). With `reassign = "all"`, a loss or a missed strike is followed at the
+//! same instant by a reassignment of every UAV still flying, as a destruction is. A loss found
+//! before the next other event is processed alone (a loss exactly at another event's time is
+//! processed at the next step, at the same instant). Without the table nothing of this exists
+//! and the outputs are those of a run without attrition, byte for byte.
+//!
+//! # Assignment policy
+//!
+//! [`SimOptions::policy`] chooses how every assignment of the run (t = 0 and each reassignment)
+//! is made: Eq. 3 (the default) or one of the baselines of [`crate::assignment::Policy`].
 
+pub mod attrition;
 pub mod bench;
 pub mod crossing;
 pub mod exposure;
 pub mod live;
 mod sensing;
 
-use crate::assignment::Solver;
-use crate::decide::{Agent, DecideError, MissionPlan, Route, Targeting, plan_mission};
+use crate::assignment::{Policy, Solver};
+use crate::decide::{Agent, DecideError, MissionPlan, PlanOptions, Route, Targeting, plan_mission_by};
 use crate::geom::Pose;
 use crate::plan::Planner;
 use crate::scenario::{Reassign, Scenario, Threat};
@@ -98,11 +115,19 @@ pub struct SimOptions {
     /// pop-ups detected at many instants grow this as decisions × threats): a decision that
     /// would pass it stops the run with [`SimError::TooManyRecordThreats`] before it is computed.
     pub max_record_threats: u64,
+    /// How every assignment of the run is made (t = 0 and each reassignment); Eq. 3 by default.
+    pub policy: Policy,
+    /// Record what a batch run does not read: track samples, decision records' threat lists and
+    /// the routes' report figures (true, the default). False makes a run cheaper; its
+    /// [`Summary`] is the same.
+    pub record: bool,
 }
 
 impl Default for SimOptions {
     fn default() -> Self {
         SimOptions {
+            policy: Policy::Eq3,
+            record: true,
             solver: Solver::default(),
             incremental: true,
             max_samples: DEFAULT_MAX_SAMPLES,
@@ -224,6 +249,16 @@ pub enum EventKind {
         target: usize,
         /// False when the target was already destroyed.
         effective: bool,
+        /// With attrition: whether an effective strike hit (probability `p_kill`); `None`
+        /// without an `[attrition]` table (every effective strike hits).
+        hit: Option<bool>,
+    },
+    /// A UAV was lost: its exposure reached its drawn budget ([`attrition`]).
+    Loss {
+        /// UAV index.
+        uav: usize,
+        /// Where it was lost (m).
+        position: crate::geom::Vec2,
     },
     /// A target received its `hits_required`-th strike.
     TargetDestroyed {
@@ -305,6 +340,8 @@ pub enum UavFate {
     Loitering,
     /// Never had a route.
     Idle,
+    /// Lost to the threats (attrition).
+    Lost,
 }
 
 /// One track sample.
@@ -469,15 +506,23 @@ pub fn simulate_with_progress(
     opts: &SimOptions,
     progress: &mut dyn FnMut(&SimProgress),
 ) -> Result<SimResult, SimError> {
-    Sim::new(scenario, opts)?.run(progress)
+    // The t = 0 plan, as `uavcoop plan` makes it (with the run's policy); the simulation's
+    // planner starts from its state (a decision changes only the planner's timings).
+    let initial = plan_mission_by(scenario, &PlanOptions { solver: opts.solver, ..PlanOptions::default() }, opts.policy)?;
+    let draws = scenario.attrition.map(|a| attrition::Draws::new(&a, a.seed, scenario.uavs.len()));
+    Sim::from_plan(std::sync::Arc::new(scenario.clone()), opts, initial, draws).run(progress)
 }
 
-struct Sim<'a> {
-    s: &'a Scenario,
+#[derive(Clone)]
+struct Sim {
+    /// Shared with the copies of a state.
+    s: std::sync::Arc<Scenario>,
     opts: SimOptions,
     planner: Planner,
     live: Option<live::LiveGraph>,
-    initial: MissionPlan,
+    /// Shared, so that copies of a state (the checkpoints of [`attrition::Baseline`]) do not
+    /// copy the plan.
+    initial: std::sync::Arc<MissionPlan>,
     uavs: Vec<UavState>,
     hits: Vec<u32>,
     destroyed: Vec<Option<f64>>,
@@ -495,22 +540,28 @@ struct Sim<'a> {
     /// Pending timed pop-ups and sensor crossings of the current flights.
     sensing: sensing::Sensing,
     t: f64,
+    /// The run's attrition draws (`None`: no losses, every strike hits).
+    draws: Option<attrition::Draws>,
+    /// Exposure increments `(t0, t1, per UAV)` already integrated by the loss check, for
+    /// [`Sim::advance`] over the same stretch.
+    pending: Option<(f64, f64, Vec<f64>)>,
 }
 
+#[derive(Clone, Debug)]
 enum Cand {
     Arrive(usize),
     Popup { popup: usize, by: Option<usize> },
 }
 
-impl<'a> Sim<'a> {
-    fn new(s: &'a Scenario, opts: &SimOptions) -> Result<Self, SimError> {
-        // The t = 0 plan, as `uavcoop plan` makes it; the simulation's planner starts from its
-        // state (a decision changes only the planner's timings).
-        let initial = plan_mission(s, opts.solver)?;
-        let planner = initial.planner.clone();
+impl Sim {
+    /// The state at t = 0 from the t = 0 plan of `s`, with the run's attrition draws.
+    fn from_plan(s: std::sync::Arc<Scenario>, opts: &SimOptions, initial: MissionPlan, draws: Option<attrition::Draws>) -> Self {
+        let mut planner = initial.planner.clone();
+        planner.measure = opts.record;
         let decision = &initial.decision;
         let live = opts.incremental.then(|| {
             let mut live = live::LiveGraph::from_graph(&planner.triangulation, planner.params, &decision.paths.graph);
+            live.measure = opts.record;
             let goals: Vec<crate::geom::Vec2> = s.targets.iter().map(|t| t.position).collect();
             live.prepare(&planner.triangulation, &goals);
             live
@@ -526,11 +577,10 @@ impl<'a> Sim<'a> {
         }
         let tracks = s.uavs.iter().map(|u| vec![TrackSample { t: 0.0, pose: Pose::new(u.position, u.heading) }]).collect();
         let mut sim = Sim {
-            s,
             opts: *opts,
             planner,
             live,
-            initial,
+            initial: std::sync::Arc::new(initial),
             uavs,
             hits: vec![0; s.targets.len()],
             destroyed: vec![None; s.targets.len()],
@@ -543,12 +593,15 @@ impl<'a> Sim<'a> {
             sensing: sensing::Sensing::new(&s.popups, s.uavs.len()),
             tracks,
             t: 0.0,
+            draws,
+            pending: None,
+            s,
         };
         let routed: Vec<usize> = sim.initial.decision.routes.iter().map(|r| r.uav).collect();
         for i in routed {
             sim.refresh_sensing(i);
         }
-        Ok(sim)
+        sim
     }
 
     /// UAV `i` has a new flight: its pending sensor crossings are recomputed from now.
@@ -608,26 +661,30 @@ impl<'a> Sim<'a> {
     /// Fly every flying UAV from `self.t` to `t1`: flown length, exposure, track samples.
     fn advance(&mut self, t1: f64) -> Result<(), SimError> {
         let t0 = self.t;
-        self.check_samples(t0, t1)?;
+        if self.opts.record {
+            self.check_samples(t0, t1)?;
+        }
         let before: usize = self.tracks.iter().map(Vec::len).sum();
+        let pending = self.pending.take().filter(|p| p.0 == t0 && p.1 == t1).map(|p| p.2);
         if t1 > t0 {
             let field = &self.planner.field;
             let dt = self.s.simulation.sample_dt;
-            self.uavs.par_iter_mut().zip(self.tracks.par_iter_mut()).for_each(|(u, track)| {
+            let record = self.opts.record;
+            self.uavs.par_iter_mut().zip(self.tracks.par_iter_mut()).enumerate().for_each(|(i, (u, track))| {
                 if u.fate != UavFate::Flying {
                     return;
                 }
                 let (sa, sb) = (u.s_at(t0), u.s_at(t1));
                 let f = u.flight.as_ref().expect("flying");
-                let mut integral = 0.0;
-                for (o, g) in &f.pieces {
-                    let (lo, hi) = ((sa - o).max(0.0), (sb - o).min(g.length));
-                    if hi > lo {
-                        integral += exposure::piece_exposure(field, g, lo, hi);
-                    }
-                }
+                let integral = match &pending {
+                    Some(inc) => inc[i],
+                    None => attrition::stretch(field, &f.pieces, sa, sb, f64::INFINITY).0,
+                };
                 u.exposure += integral / u.speed;
                 u.flown += sb - sa;
+                if !record {
+                    return;
+                }
                 let mut k = (t0 / dt).floor() as u64 + 1;
                 loop {
                     let t = k as f64 * dt;
@@ -643,7 +700,7 @@ impl<'a> Sim<'a> {
         }
         self.t = t1;
         for i in 0..self.uavs.len() {
-            if self.uavs[i].fate == UavFate::Flying && self.tracks[i].last().is_none_or(|s| s.t < t1) {
+            if self.opts.record && self.uavs[i].fate == UavFate::Flying && self.tracks[i].last().is_none_or(|s| s.t < t1) {
                 let pose = self.uavs[i].pose_at(t1);
                 self.tracks[i].push(TrackSample { t: t1, pose });
             }
@@ -653,22 +710,105 @@ impl<'a> Sim<'a> {
         Ok(())
     }
 
+    /// One step: the next batch of simultaneous events (or the next loss) is processed, or
+    /// the mission ends (its status).
+    fn step(&mut self) -> Result<Option<EndStatus>, SimError> {
+        let limit = self.s.simulation.time_limit;
+        if self.alive_targets().is_empty() {
+            return Ok(Some(EndStatus::Completed));
+        }
+        if self.flying().next().is_none() {
+            return Ok(Some(EndStatus::NoUavFlying));
+        }
+        let (t_next, cands) = self.next_events();
+        if let Some((t_loss, i)) = self.first_loss(if t_next <= limit { t_next } else { limit }) {
+            self.advance(t_loss)?;
+            self.lose(i)?;
+            return Ok(None);
+        }
+        if !(t_next <= limit) {
+            self.advance(limit)?;
+            return Ok(Some(EndStatus::TimeLimit));
+        }
+        self.advance(t_next)?;
+        self.process(cands)?;
+        Ok(None)
+    }
+
+    /// The earliest loss before `t1` (time, UAV; the lowest index among equal times), if the
+    /// run has attrition draws. Without one, the exposure increments to `t1` are kept for
+    /// [`Sim::advance`].
+    fn first_loss(&mut self, t1: f64) -> Option<(f64, usize)> {
+        let draws = self.draws.as_ref()?;
+        let t0 = self.t;
+        if !(t1 > t0) {
+            return None;
+        }
+        let field = &self.planner.field;
+        let found: Vec<(f64, Option<f64>)> = self
+            .uavs
+            .par_iter()
+            .enumerate()
+            .map(|(i, u)| {
+                if u.fate != UavFate::Flying {
+                    return (0.0, None);
+                }
+                let f = u.flight.as_ref().expect("flying");
+                let need = (draws.budget[i] - u.exposure) * u.speed;
+                let (inc, at) = attrition::stretch(field, &f.pieces, u.s_at(t0), u.s_at(t1), need);
+                (inc, at.map(|s| (f.t0 + s / u.speed).clamp(t0, t1)))
+            })
+            .collect();
+        let first = found
+            .iter()
+            .enumerate()
+            .filter_map(|(i, f)| f.1.map(|t| (t, i)))
+            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        if first.is_none() {
+            self.pending = Some((t0, t1, found.into_iter().map(|f| f.0).collect()));
+        }
+        first
+    }
+
+    /// UAV `i` is lost now; with `reassign = "all"` the UAVs still flying are reassigned.
+    fn lose(&mut self, i: usize) -> Result<(), SimError> {
+        let t = self.t;
+        let position = self.uavs[i].pose_at(t).position;
+        self.uavs[i].fate = UavFate::Lost;
+        self.events.push(Event { t, kind: EventKind::Loss { uav: i, position } });
+        if self.s.simulation.reassign == Reassign::All && !self.alive_targets().is_empty() && self.flying().next().is_some() {
+            let (record, objective) = self.decision(true)?;
+            self.apply(record, objective);
+        }
+        Ok(())
+    }
+
+    /// The mission ends with `status`: the `end` event, loitering fates, the summary.
+    fn finish(&mut self, status: EndStatus) -> Summary {
+        let t = self.t;
+        self.events.push(Event { t, kind: EventKind::End { status } });
+        for u in &mut self.uavs {
+            if u.fate == UavFate::Flying && u.flight.as_ref().is_some_and(|f| f.holding) {
+                u.fate = UavFate::Loitering;
+            }
+        }
+        Summary {
+            destroyed: self.destroyed.clone(),
+            hits: self.hits.clone(),
+            flown: self.uavs.iter().map(|u| u.flown).collect(),
+            exposure: self.uavs.iter().map(|u| u.exposure).collect(),
+            fate: self.uavs.iter().map(|u| u.fate).collect(),
+            status,
+            end_time: t,
+        }
+    }
+
     fn run(mut self, progress: &mut dyn FnMut(&SimProgress)) -> Result<SimResult, SimError> {
         let limit = self.s.simulation.time_limit;
         let status = loop {
-            if self.alive_targets().is_empty() {
-                break EndStatus::Completed;
+            if let Some(status) = self.step()? {
+                break status;
             }
-            if self.flying().next().is_none() {
-                break EndStatus::NoUavFlying;
-            }
-            let (t_next, cands) = self.next_events();
-            if !(t_next <= limit) {
-                self.advance(limit)?;
-                break EndStatus::TimeLimit;
-            }
-            self.advance(t_next)?;
-            self.process(cands)?;
             progress(&SimProgress {
                 t: self.t,
                 time_limit: limit,
@@ -677,29 +817,14 @@ impl<'a> Sim<'a> {
                 samples: self.samples,
             });
         };
-        let t = self.t;
-        self.events.push(Event { t, kind: EventKind::End { status } });
-        for u in &mut self.uavs {
-            if u.fate == UavFate::Flying && u.flight.as_ref().is_some_and(|f| f.holding) {
-                u.fate = UavFate::Loitering;
-            }
-        }
-        let summary = Summary {
-            destroyed: self.destroyed.clone(),
-            hits: self.hits.clone(),
-            flown: self.uavs.iter().map(|u| u.flown).collect(),
-            exposure: self.uavs.iter().map(|u| u.exposure).collect(),
-            fate: self.uavs.iter().map(|u| u.fate).collect(),
-            status,
-            end_time: t,
-        };
+        let summary = self.finish(status);
         let final_no_fly = match &self.live {
             Some(live) => live.no_fly().to_vec(),
             None => crate::graph::Graph::build(&self.planner.triangulation, &self.planner.field, &self.planner.params, &[], &[]).no_fly,
         };
         Ok(SimResult {
-            scenario: self.s.clone(),
-            initial: self.initial,
+            scenario: (*self.s).clone(),
+            initial: std::sync::Arc::try_unwrap(self.initial).unwrap_or_else(|a| (*a).clone()),
             events: self.events,
             tracks: self.tracks,
             summary,
@@ -711,6 +836,7 @@ impl<'a> Sim<'a> {
     fn process(&mut self, cands: Vec<Cand>) -> Result<(), SimError> {
         let t = self.t;
         let mut destroyed_now = false;
+        let mut missed_now = false;
         let mut detected_now = false;
         let mut arrivals: Vec<usize> =
             cands.iter().filter_map(|c| if let Cand::Arrive(i) = c { Some(*i) } else { None }).collect();
@@ -718,9 +844,14 @@ impl<'a> Sim<'a> {
         for i in arrivals {
             let target = self.uavs[i].flight.as_ref().expect("flying").target;
             let effective = self.destroyed[target].is_none();
+            let hit = self.draws.as_ref().map(|d| effective && d.hit[i]);
             self.uavs[i].fate = UavFate::Expended;
-            self.events.push(Event { t, kind: EventKind::Strike { uav: i, target, effective } });
+            self.events.push(Event { t, kind: EventKind::Strike { uav: i, target, effective, hit } });
             if !effective {
+                continue;
+            }
+            if hit == Some(false) {
+                missed_now = true;
                 continue;
             }
             self.hits[target] += 1;
@@ -761,7 +892,7 @@ impl<'a> Sim<'a> {
         if self.alive_targets().is_empty() || self.flying().next().is_none() {
             return Ok(());
         }
-        if destroyed_now && self.s.simulation.reassign == Reassign::All {
+        if (destroyed_now || missed_now) && self.s.simulation.reassign == Reassign::All {
             let (record, objective) = self.decision(true)?;
             self.apply(record, objective);
         } else if detected_now {
@@ -785,7 +916,7 @@ impl<'a> Sim<'a> {
     fn decision(&mut self, assign: bool) -> Result<(DecisionRecord, Option<f64>), SimError> {
         let t = self.t;
         let known = self.planner.field.threats().len();
-        if self.record_threats as f64 + known as f64 > self.opts.max_record_threats as f64 {
+        if self.opts.record && self.record_threats as f64 + known as f64 > self.opts.max_record_threats as f64 {
             let limit = self.opts.max_record_threats;
             return Err(SimError::TooManyRecordThreats { limit, t, known, decisions: self.decisions });
         }
@@ -798,12 +929,12 @@ impl<'a> Sim<'a> {
         let targets = self.alive_targets();
         let (routes, unrouted, objective, report_s) = match (&mut self.live, assign) {
             (Some(live), false) => {
-                let d = live.replan(&self.planner.triangulation, self.s, &agents, &targets, &keep);
+                let d = live.replan(&self.planner.triangulation, &self.s, &agents, &targets, &keep);
                 (d.routes, d.unrouted, None, d.figures_s)
             }
             _ => {
-                let targeting = if assign { Targeting::Assign(self.opts.solver) } else { Targeting::Keep(&keep) };
-                let d = self.planner.decide(self.s, &agents, &targets, targeting)?;
+                let targeting = if assign { Targeting::Policy(self.opts.policy, self.opts.solver) } else { Targeting::Keep(&keep) };
+                let d = self.planner.decide(&self.s, &agents, &targets, targeting)?;
                 let objective = d.assignment.as_ref().map(|(_, a)| a.objective);
                 (d.routes, d.unrouted, objective, d.timings.figures)
             }
@@ -811,10 +942,10 @@ impl<'a> Sim<'a> {
         let compute_s = (clock.elapsed().as_secs_f64() - report_s).max(0.0);
         for r in &routes {
             let a = agents.iter().find(|a| a.uav == r.uav).expect("a route's UAV is an agent");
-            crate::decide::check_route(self.s, a.pose, r)?;
+            crate::decide::check_route(&self.s, a.pose, r)?;
         }
         let record = DecisionRecord {
-            threats: self.planner.field.threats().to_vec(),
+            threats: if self.opts.record { self.planner.field.threats().to_vec() } else { Vec::new() },
             targets,
             uavs: agents.iter().zip(&keep).map(|(a, &target)| AgentState { uav: a.uav, pose: a.pose, target }).collect(),
             routes,

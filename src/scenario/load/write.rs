@@ -90,6 +90,12 @@ impl Scenario {
         };
         let _ = writeln!(s, "reassign = \"{reassign}\"");
         let _ = writeln!(s, "hits_required = {}", m.hits_required);
+        if let Some(a) = &self.attrition {
+            let _ = writeln!(s, "\n[attrition]");
+            let _ = writeln!(s, "kappa = {}  # hazard per unit of exposure", F(a.kappa));
+            let _ = writeln!(s, "p_kill = {}", F(a.p_kill));
+            let _ = writeln!(s, "seed = {}", a.seed);
+        }
         for u in &self.uavs {
             let _ = writeln!(s, "\n[[uav]]");
             let _ = writeln!(s, "id = {}", string(&u.id));

@@ -1,0 +1,277 @@
+//! Attrition (issue 12): UAV losses by exposure, strikes that may fail.
+//!
+//! # The model
+//!
+//! A UAV carries a hazard rate `kappa · J(p(t))` (per second): it is lost at the first time its
+//! exposure `X(t) = ∫₀ᵗ J(p(τ)) dτ` (the integral the simulation accumulates, strength · s / m⁴)
+//! reaches `E / kappa`, where `E ~ Exp(1)` is drawn once per UAV and run. So a flight of
+//! exposure `X` is survived with probability `exp(−kappa · X)`. A strike destroys (counts as one
+//! of `hits_required` hits on) its target with probability `p_kill`. See
+//! [`crate::scenario::Attrition`] for the parameters and a calibration of `kappa`.
+//!
+//! # Draws: one stream per UAV
+//!
+//! UAV `i` of a run with seed `seed` draws from the ChaCha8 stream `(seed, stream = i)`: first
+//! `U₁` for its budget `E = −ln(1 − U₁)`, then `U₂` for its strike (a hit when `U₂ < p_kill`).
+//! A UAV strikes at most once (it is expended), so every draw is fixed before the run starts:
+//! results never depend on the order of events or on the thread count.
+//!
+//! # Loss times, exactly
+//!
+//! Between events a UAV follows fixed line/arc pieces at constant speed `V`, so `X` grows by
+//! `(1/V) ∫ J ds` along them. [`stretch`] integrates a stretch piece by piece (the adaptive
+//! Gauss–Kronrod of [`super::exposure`]); on the piece where the budget is reached it solves
+//! `∫_{lo}^{s} J ds = need` for `s` by a safeguarded Newton iteration (the derivative is `J`
+//! itself; a step that leaves the bracket is replaced by bisection) to [`LOSS_ARC_TOL`].
+//!
+//! # Many runs of one mission: [`Baseline`]
+//!
+//! A run is deterministic until its first *deviation*: the first loss, or the first strike that
+//! misses. Before it, the run is the mission without attrition, event for event. [`Baseline`]
+//! simulates that mission once and keeps its state after every batch of events; a run resumes
+//! from the last state that precedes its deviation (every UAV's exposure there below its budget,
+//! every strike made by then a hit) and simulates only the rest, where its losses, misses and
+//! the replans and reassignments they cause are real. A run whose draws cause no deviation at
+//! all is the baseline's outcome itself. The result is the same, bit for bit, as simulating the
+//! run from t = 0 (tested).
+
+use super::exposure::piece_exposure;
+use super::{EventKind, Sim, SimError, SimOptions, Summary};
+use crate::decide::MissionPlan;
+use crate::field::ThreatField;
+use crate::scenario::{Attrition, Scenario};
+use crate::trajectory::Piece;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::sync::Arc;
+
+/// Arc-length tolerance of a loss point (m): the root is bracketed to this width (about
+/// 3e-8 s at 30 m/s), far below the exposure integral's own 1e-6 relative accuracy.
+pub const LOSS_ARC_TOL: f64 = 1e-6;
+/// Most iterations of the loss-point search (bisection alone halves a 1e9 m piece to
+/// [`LOSS_ARC_TOL`] in 50).
+pub const LOSS_MAX_ITER: usize = 200;
+
+/// The random draws of one run: fixed per UAV before the run starts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Draws {
+    /// Per UAV: the exposure (strength · s / m⁴) at which it is lost, `E / kappa`
+    /// (`+∞` when `kappa = 0`).
+    pub budget: Vec<f64>,
+    /// Per UAV: whether its strike hits (destroys, or counts towards `hits_required`).
+    pub hit: Vec<bool>,
+}
+
+impl Draws {
+    /// The draws of `n_uavs` UAVs under `model` from `seed` (see the module docs).
+    pub fn new(model: &Attrition, seed: u64, n_uavs: usize) -> Draws {
+        let mut budget = Vec::with_capacity(n_uavs);
+        let mut hit = Vec::with_capacity(n_uavs);
+        for i in 0..n_uavs {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(i as u64);
+            let u1: f64 = rng.random();
+            let u2: f64 = rng.random();
+            let e = -(1.0 - u1).ln();
+            budget.push(if model.kappa > 0.0 { e / model.kappa } else { f64::INFINITY });
+            hit.push(u2 < model.p_kill);
+        }
+        Draws { budget, hit }
+    }
+}
+
+/// `∫ J ds` along `pieces` (each with its start arc length, m) from arc length `sa` to `sb`,
+/// stopping where it reaches `need` (strength / m³): `(integral, None)` when it stays below,
+/// `(need, Some(s))` with the arc length `s` where it reaches it.
+pub fn stretch(field: &ThreatField, pieces: &[(f64, Piece)], sa: f64, sb: f64, need: f64) -> (f64, Option<f64>) {
+    let mut total = 0.0;
+    for (o, g) in pieces {
+        let (lo, hi) = ((sa - o).max(0.0), (sb - o).min(g.length));
+        if !(hi > lo) {
+            continue;
+        }
+        let inc = piece_exposure(field, g, lo, hi);
+        if total + inc >= need {
+            let s = loss_point(field, g, lo, hi, need - total);
+            return (need, Some(o + s));
+        }
+        total += inc;
+    }
+    (total, None)
+}
+
+/// The arc length `s` in `[lo, hi]` (m) along `piece` where `∫_{lo}^{s} J ds` reaches `need`
+/// (≥ 0), given that it does by `hi`: safeguarded Newton on the cumulative integral.
+pub fn loss_point(field: &ThreatField, piece: &Piece, lo: f64, hi: f64, need: f64) -> f64 {
+    if !(need > 0.0) {
+        return lo;
+    }
+    // Bracket [a, b]: the integral to a is below need (ia), to b at least need.
+    let (mut a, mut b, mut ia) = (lo, hi, 0.0);
+    let mut s = 0.5 * (lo + hi);
+    for _ in 0..LOSS_MAX_ITER {
+        let is = ia + piece_exposure(field, piece, a, s);
+        if is < need {
+            a = s;
+            ia = is;
+        } else {
+            b = s;
+        }
+        if b - a <= LOSS_ARC_TOL {
+            break;
+        }
+        let j = field.cost(piece.pose_at(s).position);
+        let newton = s - (is - need) / j;
+        s = if newton.is_finite() && newton > a && newton < b { newton } else { 0.5 * (a + b) };
+        // A Newton step that lands within the tolerance of a bracket end settles it: probe
+        // just past it, so the next evaluation closes the bracket.
+        if s - a < 0.5 * LOSS_ARC_TOL {
+            s = (a + 0.5 * LOSS_ARC_TOL).min(b);
+        } else if b - s < 0.5 * LOSS_ARC_TOL {
+            s = (b - 0.5 * LOSS_ARC_TOL).max(a);
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// One kept state of the baseline: the simulation after a batch of events.
+#[derive(Clone)]
+struct Checkpoint {
+    sim: Sim,
+    /// Time of the state (s).
+    t: f64,
+}
+
+/// A mission without attrition, simulated once, with its state after every batch of events:
+/// runs with attrition draws resume from it (see the module docs).
+pub struct Baseline {
+    checkpoints: Vec<Checkpoint>,
+    /// Per UAV: the time of its strike in the baseline, `+∞` if none.
+    strike_t: Vec<f64>,
+    /// Per UAV: its exposure at the end of the baseline (strength · s / m⁴).
+    end_exposure: Vec<f64>,
+    /// The baseline's outcome.
+    end: Summary,
+}
+
+impl Baseline {
+    /// Simulate `s` without attrition from its t = 0 plan `initial` (made with `opts.policy`),
+    /// keeping every state a run may resume from.
+    pub fn new(s: Arc<Scenario>, opts: &SimOptions, initial: MissionPlan) -> Result<Self, SimError> {
+        let n = s.uavs.len();
+        let mut sim = Sim::from_plan(s, opts, initial, None);
+        let mut checkpoints = vec![Checkpoint { sim: sim.clone(), t: 0.0 }];
+        let status = loop {
+            if let Some(status) = sim.step()? {
+                break status;
+            }
+            checkpoints.push(Checkpoint { sim: sim.clone(), t: sim.t });
+        };
+        let end = sim.finish(status);
+        let mut strike_t = vec![f64::INFINITY; n];
+        for e in &sim.events {
+            if let EventKind::Strike { uav, .. } = e.kind {
+                strike_t[uav] = strike_t[uav].min(e.t);
+            }
+        }
+        let end_exposure = end.exposure.clone();
+        Ok(Baseline { checkpoints, strike_t, end_exposure, end })
+    }
+
+    /// The outcome of the baseline itself (no losses, every strike a hit).
+    pub fn outcome(&self) -> &Summary {
+        &self.end
+    }
+
+    /// Whether a run with `draws` is still the baseline at a state of exposures `exposure` at
+    /// time `t`: no budget reached, every strike made by then a hit.
+    fn unchanged(&self, draws: &Draws, exposure: impl Iterator<Item = f64>, t: f64) -> bool {
+        exposure.zip(&draws.budget).all(|(x, b)| x < *b)
+            && self.strike_t.iter().zip(&draws.hit).all(|(&ts, &hit)| ts > t || hit)
+    }
+
+    /// The outcome of one run with `draws`: the same as simulating it from t = 0.
+    pub fn run(&self, draws: Draws) -> Result<Summary, SimError> {
+        if self.unchanged(&draws, self.end_exposure.iter().copied(), f64::INFINITY) {
+            return Ok(self.end.clone());
+        }
+        // The states the run shares with the baseline form a prefix (exposures and strikes
+        // only grow); the first state is the start, shared by every run.
+        let shared = self
+            .checkpoints
+            .partition_point(|c| self.unchanged(&draws, c.sim.uavs.iter().map(|u| u.exposure), c.t));
+        let mut sim = self.checkpoints[shared.saturating_sub(1)].sim.clone();
+        sim.draws = Some(draws);
+        let status = loop {
+            if let Some(status) = sim.step()? {
+                break status;
+            }
+        };
+        Ok(sim.finish(status))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::{Pose, Vec2};
+    use crate::scenario::Threat;
+    use crate::trajectory::Construction;
+
+    /// Cumulative `∫ J ds` by the composite Simpson rule on a fine grid (the reference).
+    fn simpson(field: &ThreatField, piece: &Piece, a: f64, b: f64, n: usize) -> f64 {
+        let h = (b - a) / n as f64;
+        let f = |s: f64| field.cost(piece.pose_at(s).position);
+        let mut sum = f(a) + f(b);
+        for k in 1..n {
+            sum += f(a + k as f64 * h) * if k % 2 == 1 { 4.0 } else { 2.0 };
+        }
+        sum * h / 3.0
+    }
+
+    #[test]
+    fn loss_points_match_a_fine_numerical_integration_on_lines_and_arcs() {
+        let field = ThreatField::new(&[
+            Threat { position: Vec2::new(500.0, 300.0), strength: 1.0 },
+            Threat { position: Vec2::new(900.0, -400.0), strength: 2.5 },
+        ]);
+        let line = Piece::new(Pose::new(Vec2::new(0.0, 0.0), 0.2), 1500.0, 0.0, Construction::Eq6);
+        let arc = Piece::new(Pose::new(Vec2::new(100.0, -100.0), 0.0), 1800.0, 1.0 / 700.0, Construction::Eq6);
+        for piece in [line, arc] {
+            let total = simpson(&field, &piece, 0.0, piece.length, 200_000);
+            for frac in [0.01, 0.3, 0.5, 0.77, 0.999] {
+                let need = frac * total;
+                let s = loss_point(&field, &piece, 0.0, piece.length, need);
+                let reached = simpson(&field, &piece, 0.0, s, 200_000);
+                assert!(((reached - need) / need).abs() < 2e-6, "frac {frac}: {reached} vs {need}");
+                // The same through the stretch of two pieces, split at an arbitrary offset.
+                let cut = 0.37 * piece.length;
+                let first = Piece::new(Pose::new(piece.start, piece.heading), cut, piece.curvature, Construction::Eq6);
+                let second = Piece::new(piece.pose_at(cut), piece.length - cut, piece.curvature, Construction::Eq6);
+                let (got, at) = stretch(&field, &[(0.0, first), (cut, second)], 0.0, piece.length, need);
+                assert_eq!(got, need);
+                let at = at.expect("reached");
+                assert!((at - s).abs() < 1e-3 * (1.0 + s / 1000.0), "frac {frac}: {at} vs {s}");
+            }
+            let (got, at) = stretch(&field, &[(0.0, piece)], 0.0, piece.length, 2.0 * total);
+            assert!(at.is_none() && ((got - total) / total).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn draws_are_per_uav_streams_and_follow_the_model() {
+        let model = Attrition { kappa: 2.0, p_kill: 0.25, seed: 7 };
+        let a = Draws::new(&model, 7, 3);
+        let b = Draws::new(&model, 7, 5);
+        assert_eq!(a.budget[..], b.budget[..3], "adding UAVs leaves the others' draws alone");
+        assert_ne!(Draws::new(&model, 8, 3), a);
+        let n = 20_000;
+        let d = Draws::new(&model, 1, n);
+        let mean = d.budget.iter().sum::<f64>() / n as f64; // E / kappa: mean 1/2, sd 1/2
+        assert!((mean - 0.5).abs() < 4.0 * 0.5 / (n as f64).sqrt(), "{mean}");
+        let hits = d.hit.iter().filter(|&&h| h).count() as f64 / n as f64;
+        assert!((hits - 0.25).abs() < 4.0 * (0.25f64 * 0.75 / n as f64).sqrt(), "{hits}");
+        let none = Draws::new(&Attrition { kappa: 0.0, p_kill: 1.0, seed: 0 }, 0, 4);
+        assert!(none.budget.iter().all(|b| b.is_infinite()) && none.hit.iter().all(|&h| h));
+    }
+}
