@@ -1,7 +1,8 @@
 //! The plots of a batch (SVG, with the helpers of [`crate::export::svg`]): the success
 //! probability against the swept parameter with its 95 % Wilson band per policy
 //! (`success.svg`; with no sweep, one interval per policy), and with two swept parameters one
-//! heat map per policy (`heatmap-<policy>.svg`). Three sweeps get no plot (summary.csv has it all).
+//! heat map per policy (`heatmap-<policy>.svg`). Only sweeps of more than one value count as
+//! swept here (`--sweep kappa=3e5` fixes a value); three get no plot (summary.csv has it all).
 
 use super::{BatchSpec, Policy, SummaryRow};
 use crate::export::svg::page::{nice_ticks, tick_label};
@@ -29,12 +30,14 @@ fn colour(p: Policy) -> &'static str {
 
 /// Every plot of a batch: `(file name, bytes)`.
 pub fn plots(scenario: &str, spec: &BatchSpec, rows: &[SummaryRow]) -> Vec<(String, Vec<u8>)> {
-    match spec.sweeps.len() {
-        0 | 1 => vec![("success.svg".to_owned(), success(scenario, spec, rows).into_bytes())],
-        2 => spec
+    let varying: Vec<usize> = (0..spec.sweeps.len()).filter(|&k| spec.sweeps[k].values.len() > 1).collect();
+    match varying.as_slice() {
+        [] => vec![("success.svg".to_owned(), success(scenario, spec, rows, None).into_bytes())],
+        &[k] => vec![("success.svg".to_owned(), success(scenario, spec, rows, Some(k)).into_bytes())],
+        &[kx, ky] => spec
             .policies
             .iter()
-            .map(|&p| (format!("heatmap-{p}.svg"), heat_map(scenario, spec, rows, p).into_bytes()))
+            .map(|&p| (format!("heatmap-{p}.svg"), heat_map(scenario, spec, rows, p, (kx, ky)).into_bytes()))
             .collect(),
         _ => Vec::new(),
     }
@@ -48,13 +51,15 @@ fn frame(svg: &mut Svg, title: &str, x_label: &str, y_label: &str) {
     svg.text((lx, ly), y_label, "lbl", &format!("text-anchor=\"middle\" transform=\"rotate(-90 {} {})\"", num(lx, 1), num(ly, 1)));
 }
 
-/// Success probability against the swept parameter (or per policy without a sweep).
-fn success(scenario: &str, spec: &BatchSpec, rows: &[SummaryRow]) -> String {
+/// Success probability against swept parameter `swept` (an index of `spec.sweeps`), or per
+/// policy without one.
+fn success(scenario: &str, spec: &BatchSpec, rows: &[SummaryRow], swept: Option<usize>) -> String {
     let (l, r, t, b) = MARGIN;
     let (pw, ph) = (W - l - r, H - t - b);
     let mut svg = Svg::new(W, H, CSS);
     let runs = spec.runs;
-    let x_name = spec.sweeps.first().map_or("policy".to_owned(), |w| w.param.as_str().to_owned());
+    let sweep = swept.map(|k| &spec.sweeps[k]);
+    let x_name = sweep.map_or("policy".to_owned(), |w| w.param.as_str().to_owned());
     frame(
         &mut svg,
         &format!("{scenario}: success probability ({runs} runs per point, 95 % Wilson interval)"),
@@ -69,7 +74,7 @@ fn success(scenario: &str, spec: &BatchSpec, rows: &[SummaryRow]) -> String {
         svg.text((l - 8.0, y(v) + 4.0), &num(v, 1), "tick", "text-anchor=\"end\"");
     }
     // x positions: the swept values, or one slot per policy.
-    let xs: Vec<f64> = match spec.sweeps.first() {
+    let xs: Vec<f64> = match sweep {
         Some(w) => w.values.clone(),
         None => (0..spec.policies.len()).map(|k| k as f64).collect(),
     };
@@ -77,7 +82,7 @@ fn success(scenario: &str, spec: &BatchSpec, rows: &[SummaryRow]) -> String {
     let (x_lo, x_hi) = if x_hi > x_lo { (x_lo, x_hi) } else { (x_lo - 0.5, x_hi + 0.5) };
     let pad = 0.04 * (x_hi - x_lo);
     let x = |v: f64| l + (v - x_lo + pad) / (x_hi - x_lo + 2.0 * pad) * pw;
-    if spec.sweeps.is_empty() {
+    if sweep.is_none() {
         for (k, p) in spec.policies.iter().enumerate() {
             svg.text((x(k as f64), t + ph + 18.0), p.as_str(), "tick", "text-anchor=\"middle\"");
         }
@@ -94,9 +99,9 @@ fn success(scenario: &str, spec: &BatchSpec, rows: &[SummaryRow]) -> String {
         let pts: Vec<(f64, &SummaryRow)> = rows
             .iter()
             .filter(|row| row.policy == p)
-            .map(|row| (row.params.first().map_or(k as f64, |v| v.1), row))
+            .map(|row| (swept.and_then(|i| row.params.get(i)).map_or(k as f64, |v| v.1), row))
             .collect();
-        if spec.sweeps.is_empty() {
+        if sweep.is_none() {
             for &(v, row) in &pts {
                 let mut bar = PathData::new();
                 bar.segment((x(v), y(row.success_lo)), (x(v), y(row.success_hi)));
@@ -137,16 +142,16 @@ fn ramp(p: f64) -> String {
 }
 
 /// Success probability over two swept parameters for one policy.
-fn heat_map(scenario: &str, spec: &BatchSpec, rows: &[SummaryRow], policy: Policy) -> String {
+fn heat_map(scenario: &str, spec: &BatchSpec, rows: &[SummaryRow], policy: Policy, (kx, ky): (usize, usize)) -> String {
     let (l, r, t, b) = MARGIN;
     let (pw, ph) = (W - l - r, H - t - b);
-    let (wx, wy) = (&spec.sweeps[0], &spec.sweeps[1]);
+    let (wx, wy) = (&spec.sweeps[kx], &spec.sweeps[ky]);
     let mut svg = Svg::new(W, H, CSS);
     frame(&mut svg, &format!("{scenario}: success probability, policy {policy} ({} runs per cell)", spec.runs), wx.param.as_str(), wy.param.as_str());
     let (nx, ny) = (wx.values.len(), wy.values.len());
     let (cw, chh) = (pw / nx as f64, ph / ny as f64);
     for row in rows.iter().filter(|row| row.policy == policy) {
-        let (Some(vx), Some(vy)) = (row.params.first(), row.params.get(1)) else { continue };
+        let (Some(vx), Some(vy)) = (row.params.get(kx), row.params.get(ky)) else { continue };
         let (Some(i), Some(j)) = (wx.values.iter().position(|&v| v == vx.1), wy.values.iter().position(|&v| v == vy.1)) else {
             continue;
         };

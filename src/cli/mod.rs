@@ -231,8 +231,8 @@ enum BenchCommand {
         threats: usize,
         #[arg(long, default_value_t = 50)]
         uavs: usize,
-        /// Hazard per unit of exposure.
-        #[arg(long, default_value_t = 2.5e8)]
+        /// Hazard per unit of exposure (the README's paper-mission value).
+        #[arg(long, default_value_t = 3e5)]
         kappa: f64,
     },
 }

@@ -84,16 +84,40 @@ impl Draws {
 /// stopping where it reaches `need` (strength / m³): `(integral, None)` when it stays below,
 /// `(need, Some(s))` with the arc length `s` where it reaches it.
 pub fn stretch(field: &ThreatField, pieces: &[(f64, Piece)], sa: f64, sb: f64, need: f64) -> (f64, Option<f64>) {
+    stretch_cached(field, pieces, sa, sb, need, &[], None)
+}
+
+/// One piece's integral over a stretch: `(piece index, lo, hi, ∫_lo^hi J ds)`.
+pub(super) type PieceIntegral = (usize, f64, f64, f64);
+
+/// [`stretch`], taking the integrals of `known` pieces (same index and bounds) instead of
+/// computing them again, and keeping in `keep` those of the pieces passed whole. A piece's
+/// integral is a function of the piece and its bounds alone, so the result is the same bits.
+pub(super) fn stretch_cached(
+    field: &ThreatField,
+    pieces: &[(f64, Piece)],
+    sa: f64,
+    sb: f64,
+    need: f64,
+    known: &[PieceIntegral],
+    mut keep: Option<&mut Vec<PieceIntegral>>,
+) -> (f64, Option<f64>) {
     let mut total = 0.0;
-    for (o, g) in pieces {
+    for (k, (o, g)) in pieces.iter().enumerate() {
         let (lo, hi) = ((sa - o).max(0.0), (sb - o).min(g.length));
         if !(hi > lo) {
             continue;
         }
-        let inc = piece_exposure(field, g, lo, hi);
-        if total + inc >= need {
+        let inc = match known.iter().find(|p| p.0 == k && p.1 == lo && p.2 == hi) {
+            Some(p) => p.3,
+            None => piece_exposure(field, g, lo, hi),
+        };
+        if need.is_finite() && total + inc >= need {
             let s = loss_point(field, g, lo, hi, need - total);
             return (need, Some(o + s));
+        }
+        if let Some(v) = keep.as_deref_mut() {
+            v.push((k, lo, hi, inc));
         }
         total += inc;
     }

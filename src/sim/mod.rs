@@ -214,7 +214,7 @@ pub struct DecisionRecord {
     pub targets: Vec<usize>,
     /// The agents (flying UAVs) with their poses and previous targets.
     pub uavs: Vec<AgentState>,
-    /// The routes produced.
+    /// The routes produced (empty when [`SimOptions::record`] is off: they became the flights).
     pub routes: Vec<Route>,
     /// Agents left without a route: they keep their trajectory while their target is alive, and
     /// loiter once it is destroyed (SPEC §6).
@@ -542,9 +542,18 @@ struct Sim {
     t: f64,
     /// The run's attrition draws (`None`: no losses, every strike hits).
     draws: Option<attrition::Draws>,
-    /// Exposure increments `(t0, t1, per UAV)` already integrated by the loss check, for
-    /// [`Sim::advance`] over the same stretch.
-    pending: Option<(f64, f64, Vec<f64>)>,
+    /// Exposure integrals the loss check already computed from the current time, for
+    /// [`Sim::advance`].
+    pending: Option<Pending>,
+}
+
+/// What the loss check integrated from time `t0` (see [`Sim::first_loss`]).
+#[derive(Clone, Debug)]
+enum Pending {
+    /// No loss before `t1`: each UAV's increment over `t0 → t1`.
+    Whole { t0: f64, t1: f64, inc: Vec<f64> },
+    /// A loss: per UAV, the integrals of the pieces it passed whole before the check stopped.
+    Pieces { t0: f64, pieces: Vec<Vec<attrition::PieceIntegral>> },
 }
 
 #[derive(Clone, Debug)]
@@ -665,7 +674,11 @@ impl Sim {
             self.check_samples(t0, t1)?;
         }
         let before: usize = self.tracks.iter().map(Vec::len).sum();
-        let pending = self.pending.take().filter(|p| p.0 == t0 && p.1 == t1).map(|p| p.2);
+        let (whole, pieces) = match self.pending.take() {
+            Some(Pending::Whole { t0: a, t1: b, inc }) if a == t0 && b == t1 => (Some(inc), None),
+            Some(Pending::Pieces { t0: a, pieces }) if a == t0 => (None, Some(pieces)),
+            _ => (None, None),
+        };
         if t1 > t0 {
             let field = &self.planner.field;
             let dt = self.s.simulation.sample_dt;
@@ -676,9 +689,10 @@ impl Sim {
                 }
                 let (sa, sb) = (u.s_at(t0), u.s_at(t1));
                 let f = u.flight.as_ref().expect("flying");
-                let integral = match &pending {
+                let known = pieces.as_ref().map_or(&[][..], |p| p[i].as_slice());
+                let integral = match &whole {
                     Some(inc) => inc[i],
-                    None => attrition::stretch(field, &f.pieces, sa, sb, f64::INFINITY).0,
+                    None => attrition::stretch_cached(field, &f.pieces, sa, sb, f64::INFINITY, known, None).0,
                 };
                 u.exposure += integral / u.speed;
                 u.flown += sb - sa;
@@ -745,18 +759,19 @@ impl Sim {
             return None;
         }
         let field = &self.planner.field;
-        let found: Vec<(f64, Option<f64>)> = self
+        let found: Vec<(f64, Option<f64>, Vec<attrition::PieceIntegral>)> = self
             .uavs
             .par_iter()
             .enumerate()
             .map(|(i, u)| {
+                let mut keep = Vec::new();
                 if u.fate != UavFate::Flying {
-                    return (0.0, None);
+                    return (0.0, None, keep);
                 }
                 let f = u.flight.as_ref().expect("flying");
                 let need = (draws.budget[i] - u.exposure) * u.speed;
-                let (inc, at) = attrition::stretch(field, &f.pieces, u.s_at(t0), u.s_at(t1), need);
-                (inc, at.map(|s| (f.t0 + s / u.speed).clamp(t0, t1)))
+                let (inc, at) = attrition::stretch_cached(field, &f.pieces, u.s_at(t0), u.s_at(t1), need, &[], Some(&mut keep));
+                (inc, at.map(|s| (f.t0 + s / u.speed).clamp(t0, t1)), keep)
             })
             .collect();
         let first = found
@@ -764,9 +779,10 @@ impl Sim {
             .enumerate()
             .filter_map(|(i, f)| f.1.map(|t| (t, i)))
             .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        if first.is_none() {
-            self.pending = Some((t0, t1, found.into_iter().map(|f| f.0).collect()));
-        }
+        self.pending = Some(match first {
+            None => Pending::Whole { t0, t1, inc: found.into_iter().map(|f| f.0).collect() },
+            Some(_) => Pending::Pieces { t0, pieces: found.into_iter().map(|f| f.2).collect() },
+        });
         first
     }
 
@@ -959,11 +975,19 @@ impl Sim {
     /// Apply a decision: new flights for the routed UAVs; an unrouted UAV keeps its flight while
     /// its target is alive and loiters once it is destroyed (SPEC §6). Records the event (a
     /// reassignment when `objective` is given) and the loiter events after it.
-    fn apply(&mut self, record: DecisionRecord, objective: Option<f64>) {
+    fn apply(&mut self, mut record: DecisionRecord, objective: Option<f64>) {
         let t = self.t;
-        for r in &record.routes {
-            self.uavs[r.uav].flight = Some(Flight::new(r.target, r.trajectory.clone(), t));
-            self.refresh_sensing(r.uav);
+        if self.opts.record {
+            for r in &record.routes {
+                self.uavs[r.uav].flight = Some(Flight::new(r.target, r.trajectory.clone(), t));
+                self.refresh_sensing(r.uav);
+            }
+        } else {
+            // Not recorded: the trajectories move into the flights (the record keeps no routes).
+            for r in std::mem::take(&mut record.routes) {
+                self.uavs[r.uav].flight = Some(Flight::new(r.target, r.trajectory, t));
+                self.refresh_sensing(r.uav);
+            }
         }
         let mut loiter = Vec::new();
         for &i in &record.unrouted {
