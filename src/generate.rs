@@ -250,6 +250,7 @@ pub fn generate(p: &GenerateParams) -> Result<Scenario, GenerateError> {
             ..PlannerParams::default()
         },
         simulation: SimParams::default(),
+        attrition: None,
         uavs,
         targets,
         threats,
