@@ -7,6 +7,7 @@
 //! these names and adds what is easier in Python (pandas, Ray).
 
 mod args;
+mod batch;
 mod errors;
 mod field;
 mod plan;
@@ -24,6 +25,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<plan::PyPlan>()?;
     m.add_class::<plan::PyRoute>()?;
     m.add_class::<sim::PySimulation>()?;
+    m.add_class::<batch::PyBatch>()?;
     m.add_function(wrap_pyfunction!(scenario::paper_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::generate, m)?)?;
     m.add_function(wrap_pyfunction!(plan::plan, m)?)?;

@@ -150,6 +150,27 @@ class Simulation:
     def _repr_svg_(self) -> str:
         """Paper Fig. 11 as SVG (Jupyter shows it inline)."""
 
+class Batch:
+    """A prepared Monte Carlo batch (points x policies x runs missions with attrition); run ``i``
+    is a pure function of the inputs and ``i``. Pickles as its inputs."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        runs: int,
+        seed: int = 0,
+        policies: Optional[Sequence[str]] = None,
+        sweeps: Optional[Sequence[str]] = None,
+    ) -> None:
+        """Prepare a batch; ``sweeps`` are the CLI's ``--sweep`` strings (``"alpha=0:1:0.1"``)."""
+    def __len__(self) -> int:
+        """Total runs: parameter points x policies x runs."""
+    @property
+    def parameters(self) -> list[str]:
+        """The swept parameters' names, in sweep order."""
+    def run_range(self, start: int, stop: int, threads: Optional[int] = None) -> list[dict[str, Any]]:
+        """Runs ``start..stop`` as runs.csv's rows (dicts), in index order (GIL released)."""
+
 def paper_scenario() -> Scenario:
     """The paper's mission (SPEC §8), the CLI's default scenario."""
 
