@@ -19,6 +19,8 @@ pub mod geom;
 pub mod graph;
 pub mod plan;
 pub mod scenario;
+#[cfg(feature = "serve")]
+pub mod serve;
 pub mod search;
 pub mod sim;
 pub mod trajectory;

@@ -2,6 +2,8 @@
 
 mod bench;
 mod quality;
+#[cfg(feature = "serve")]
+mod serve;
 mod ground;
 mod progress;
 mod table;
@@ -139,6 +141,18 @@ enum Command {
         out: PathBuf,
         #[command(flatten)]
         geo: ground::GeoFlags,
+    },
+    /// The mission workbench in the browser: map, timeline, pop-up threats by click (README "Workbench").
+    #[cfg(feature = "serve")]
+    Serve {
+        /// Scenario file; default: the built-in paper mission.
+        scenario: Option<PathBuf>,
+        /// TCP port (0: a free one); the URL is printed on stdout.
+        #[arg(long, default_value_t = 8080)]
+        port: u16,
+        /// Address to listen on (a non-loopback one prints a warning: the workbench has no authentication).
+        #[arg(long, default_value = "127.0.0.1")]
+        bind: std::net::IpAddr,
     },
     /// Print benchmark figures (use a release build).
     Bench {
@@ -447,6 +461,8 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             Ok(())
         }
         Command::Export { result, format, out, geo } => ground::run(result, format, out, geo, cli.quiet),
+        #[cfg(feature = "serve")]
+        Command::Serve { scenario, port, bind } => serve::run(load(scenario.as_deref(), cli.quiet)?, *bind, *port, &progress),
         Command::Bench { what } => match *what {
             BenchCommand::Plan { threats, uavs, targets, runs, seed } => {
                 bench::plan(threats, uavs, targets, runs.max(1), seed).map_err(Failure::Internal)

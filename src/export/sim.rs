@@ -8,7 +8,7 @@ use super::json::{PlanDoc, RouteDoc, scenario_notes, to_bytes};
 use crate::geo::{LatLon, Located, Projection};
 use crate::geom::Vec2;
 use crate::scenario::{Scenario, Threat};
-use crate::sim::{DecisionRecord, EndStatus, EventKind, SimResult, UavFate};
+use crate::sim::{DecisionRecord, EndStatus, Event, EventKind, SimResult, UavFate};
 use serde::ser::{SerializeMap, Serializer};
 use serde::Serialize;
 
@@ -168,50 +168,57 @@ impl<'a> DecisionDoc<'a> {
     }
 }
 
+/// The document of one event, as `sim.json` lists it.
+fn event_doc<'a>(s: &'a Scenario, proj: Option<&Projection>, e: &'a Event) -> EventDoc<'a> {
+    let uid = |i: usize| s.uavs[i].id.as_str();
+    let t = e.t;
+    match &e.kind {
+        EventKind::PopupDetected { popup, threat, by, by_position } => EventDoc::PopupDetected {
+            t,
+            popup: *popup,
+            threat: *threat,
+            by: by.map(uid),
+            by_position: *by_position,
+            lat_lon: proj.map(|p| p.to_geo(threat.position)),
+            by_lat_lon: proj.and_then(|p| by_position.map(|b| p.to_geo(b))),
+        },
+        EventKind::Replan(rec) => EventDoc::Replan { t, decision: DecisionDoc::new(s, rec, proj) },
+        EventKind::Strike { uav, target, effective } => {
+            EventDoc::Strike { t, uav: uid(*uav), target: &s.targets[*target].id, effective: *effective }
+        }
+        EventKind::TargetDestroyed { target } => EventDoc::TargetDestroyed { t, target: &s.targets[*target].id },
+        EventKind::Reassign { record, objective } => {
+            let assignment = Ordered(
+                record.routes.iter().map(|x| (s.uavs[x.uav].id.clone(), s.targets[x.target].id.as_str())).collect(),
+            );
+            EventDoc::Reassign {
+                t,
+                assignment,
+                objective: objective.is_finite().then_some(*objective),
+                decision: DecisionDoc::new(s, record, proj),
+            }
+        }
+        EventKind::Hold { uav, target } => EventDoc::Hold { t, uav: uid(*uav), target: &s.targets[*target].id },
+        EventKind::Loiter { uav, target } => EventDoc::Loiter { t, uav: uid(*uav), target: &s.targets[*target].id },
+        EventKind::End { status } => EventDoc::End { t, status: *status, reason: status.reason() },
+    }
+}
+
+/// Event `index` of `r.events` as `sim.json` lists it (pretty JSON, trailing newline), or `None`
+/// past the end.
+pub fn event_json(r: &SimResult, index: usize) -> Option<Vec<u8>> {
+    let e = r.events.get(index)?;
+    let proj = r.scenario.origin.map(Projection::new);
+    Some(to_bytes(&event_doc(&r.scenario, proj.as_ref(), e)))
+}
+
 /// `sim.json` as bytes (pretty JSON, trailing newline).
 pub fn sim_json(r: &SimResult) -> Vec<u8> {
     let s = &r.scenario;
     let plan = PlanDoc::new(&r.initial);
     let proj = s.origin.map(Projection::new);
     let proj = proj.as_ref();
-    let uid = |i: usize| s.uavs[i].id.as_str();
-    let events = r
-        .events
-        .iter()
-        .map(|e| {
-            let t = e.t;
-            match &e.kind {
-                EventKind::PopupDetected { popup, threat, by, by_position } => EventDoc::PopupDetected {
-                    t,
-                    popup: *popup,
-                    threat: *threat,
-                    by: by.map(uid),
-                    by_position: *by_position,
-                    lat_lon: proj.map(|p| p.to_geo(threat.position)),
-                    by_lat_lon: proj.and_then(|p| by_position.map(|b| p.to_geo(b))),
-                },
-                EventKind::Replan(rec) => EventDoc::Replan { t, decision: DecisionDoc::new(s, rec, proj) },
-                EventKind::Strike { uav, target, effective } => {
-                    EventDoc::Strike { t, uav: uid(*uav), target: &s.targets[*target].id, effective: *effective }
-                }
-                EventKind::TargetDestroyed { target } => EventDoc::TargetDestroyed { t, target: &s.targets[*target].id },
-                EventKind::Reassign { record, objective } => {
-                    let assignment = Ordered(
-                        record.routes.iter().map(|x| (s.uavs[x.uav].id.clone(), s.targets[x.target].id.as_str())).collect(),
-                    );
-                    EventDoc::Reassign {
-                        t,
-                        assignment,
-                        objective: objective.is_finite().then_some(*objective),
-                        decision: DecisionDoc::new(s, record, proj),
-                    }
-                }
-                EventKind::Hold { uav, target } => EventDoc::Hold { t, uav: uid(*uav), target: &s.targets[*target].id },
-                EventKind::Loiter { uav, target } => EventDoc::Loiter { t, uav: uid(*uav), target: &s.targets[*target].id },
-                EventKind::End { status } => EventDoc::End { t, status: *status, reason: status.reason() },
-            }
-        })
-        .collect();
+    let events = r.events.iter().map(|e| event_doc(s, proj, e)).collect();
     let tracks = Ordered(
         r.tracks
             .iter()

@@ -472,6 +472,14 @@ pub fn simulate_with_progress(
     Sim::new(scenario, opts)?.run(progress)
 }
 
+/// [`simulate`] from a t = 0 plan already made: `initial` must be `plan_mission(scenario,
+/// opts.solver)` of this scenario, or of one that differs from it only in its pop-ups (the t = 0
+/// plan does not see them), with `initial.scenario` set to `scenario`. The result is the one
+/// [`simulate`] gives, without planning t = 0 again.
+pub fn simulate_planned(scenario: &Scenario, initial: MissionPlan, opts: &SimOptions) -> Result<SimResult, SimError> {
+    Sim::with_initial(scenario, opts, initial)?.run(&mut |_| {})
+}
+
 struct Sim<'a> {
     s: &'a Scenario,
     opts: SimOptions,
@@ -507,6 +515,10 @@ impl<'a> Sim<'a> {
         // The t = 0 plan, as `uavcoop plan` makes it; the simulation's planner starts from its
         // state (a decision changes only the planner's timings).
         let initial = plan_mission(s, opts.solver)?;
+        Self::with_initial(s, opts, initial)
+    }
+
+    fn with_initial(s: &'a Scenario, opts: &SimOptions, initial: MissionPlan) -> Result<Self, SimError> {
         let planner = initial.planner.clone();
         let decision = &initial.decision;
         let live = opts.incremental.then(|| {

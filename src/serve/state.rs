@@ -1,0 +1,162 @@
+//! The server's live mission: the scenario, its simulation, the pop-ups users added, and the
+//! planning queue (one job at a time, a bounded number waiting).
+
+use crate::decide::MissionPlan;
+use crate::export::{self, json};
+use crate::scenario::{Popup, Scenario};
+use crate::sim::{EventKind, SimError, SimOptions, SimResult, simulate, simulate_planned};
+use std::sync::{Arc, OnceLock, RwLock};
+use tokio::sync::{Mutex, OwnedSemaphorePermit, Semaphore};
+
+/// Planning jobs admitted at once: the one running and those waiting behind it. A job request
+/// past it is answered 429 at once.
+pub const JOB_SLOTS: usize = 4;
+
+/// One simulated mission, with its documents serialised on first request.
+pub struct Mission {
+    /// The scenario the simulation ran: the loaded scenario with the users' pop-ups appended to
+    /// its `popup` list as timed pop-ups (known at the time they were added).
+    pub scenario: Scenario,
+    /// How many of `scenario.popups` came from the scenario file (the rest are users').
+    pub file_popups: usize,
+    /// The simulation of `scenario` (its `initial` is the t = 0 plan).
+    pub sim: SimResult,
+    plan_json: OnceLock<Arc<Vec<u8>>>,
+    sim_json: OnceLock<Arc<Vec<u8>>>,
+    view_json: OnceLock<Arc<Vec<u8>>>,
+    scenario_json: OnceLock<Arc<Vec<u8>>>,
+}
+
+impl Mission {
+    /// Simulate `scenario` (of which the first `file_popups` pop-ups came from its file).
+    pub fn simulate(scenario: Scenario, file_popups: usize, opts: &SimOptions) -> Result<Self, SimError> {
+        let sim = simulate(&scenario, opts)?;
+        Ok(Mission {
+            scenario,
+            file_popups,
+            sim,
+            plan_json: OnceLock::new(),
+            sim_json: OnceLock::new(),
+            view_json: OnceLock::new(),
+            scenario_json: OnceLock::new(),
+        })
+    }
+
+    /// The mission of `scenario`, which differs from this one's only in its pop-ups: this
+    /// mission's t = 0 plan is reused (it does not see pop-ups), the flight simulated anew.
+    pub fn with_popups(&self, scenario: Scenario, opts: &SimOptions) -> Result<Self, SimError> {
+        let mut initial = self.sim.initial.clone();
+        initial.scenario = scenario.clone();
+        let sim = simulate_planned(&scenario, initial, opts)?;
+        Ok(Mission {
+            scenario,
+            file_popups: self.file_popups,
+            sim,
+            plan_json: OnceLock::new(),
+            sim_json: OnceLock::new(),
+            view_json: OnceLock::new(),
+            scenario_json: OnceLock::new(),
+        })
+    }
+
+    /// The t = 0 plan.
+    pub fn plan(&self) -> &MissionPlan {
+        &self.sim.initial
+    }
+
+    /// `plan.json` of the t = 0 plan.
+    pub fn plan_json(&self) -> Arc<Vec<u8>> {
+        self.plan_json.get_or_init(|| Arc::new(json::to_bytes(&json::PlanDoc::new(self.plan())))).clone()
+    }
+
+    /// `sim.json`.
+    pub fn sim_json(&self) -> Arc<Vec<u8>> {
+        self.sim_json.get_or_init(|| Arc::new(export::sim::sim_json(&self.sim))).clone()
+    }
+
+    /// The page's compact document ([`super::view`]).
+    pub fn view_json(&self) -> Arc<Vec<u8>> {
+        self.view_json.get_or_init(|| Arc::new(super::view::view_json(self))).clone()
+    }
+
+    /// The scenario as `plan.json`'s `scenario` section (it loads back as a scenario file).
+    pub fn scenario_json(&self) -> Arc<Vec<u8>> {
+        self.scenario_json.get_or_init(|| Arc::new(json::to_bytes(&self.scenario))).clone()
+    }
+
+    /// The scenario with one more user pop-up (a timed one).
+    pub fn with_popup(&self, popup: Popup) -> Scenario {
+        let mut s = self.scenario.clone();
+        s.popups.push(popup);
+        s.notes.clear();
+        s
+    }
+
+    /// The index in `sim.events` of the decision (a `replan`, or a `reassign` when a target fell
+    /// at the same instant) that followed the detection of pop-up `popup`, if any.
+    pub fn decision_after_popup(&self, popup: usize) -> Option<usize> {
+        let events = &self.sim.events;
+        let at = events.iter().position(|e| matches!(e.kind, EventKind::PopupDetected { popup: k, .. } if k == popup))?;
+        let t = events[at].t;
+        events[at..]
+            .iter()
+            .take_while(|e| e.t == t)
+            .position(|e| matches!(e.kind, EventKind::Replan(_) | EventKind::Reassign { .. }))
+            .map(|k| at + k)
+    }
+}
+
+/// The server's state, shared by the handlers.
+pub struct AppState {
+    /// The current mission. Readers clone the `Arc` and never wait for a planning job.
+    current: RwLock<Arc<Mission>>,
+    /// Admission to the planning queue ([`JOB_SLOTS`]).
+    slots: Arc<Semaphore>,
+    /// Held by the one running planning job.
+    job: Mutex<()>,
+    /// Simulation options of every job.
+    pub options: SimOptions,
+}
+
+/// A place in the planning queue; dropping it frees the place.
+pub struct Slot(#[allow(dead_code)] OwnedSemaphorePermit);
+
+impl AppState {
+    /// The state serving `mission`.
+    pub fn new(mission: Mission, options: SimOptions) -> Self {
+        AppState {
+            current: RwLock::new(Arc::new(mission)),
+            slots: Arc::new(Semaphore::new(JOB_SLOTS)),
+            job: Mutex::new(()),
+            options,
+        }
+    }
+
+    /// The current mission.
+    pub fn current(&self) -> Arc<Mission> {
+        match self.current.read() {
+            Ok(g) => g.clone(),
+            Err(poisoned) => poisoned.into_inner().clone(),
+        }
+    }
+
+    /// Replace the current mission.
+    pub fn replace(&self, m: Mission) {
+        let m = Arc::new(m);
+        match self.current.write() {
+            Ok(mut g) => *g = m,
+            Err(poisoned) => *poisoned.into_inner() = m,
+        }
+    }
+
+    /// A place in the planning queue, or `None` when [`JOB_SLOTS`] are taken.
+    pub fn try_slot(&self) -> Option<Slot> {
+        self.slots.clone().try_acquire_owned().ok().map(Slot)
+    }
+
+    /// Wait for the running job (if any) to finish; jobs run one at a time in the order they
+    /// get here.
+    pub async fn lock_job(&self) -> tokio::sync::MutexGuard<'_, ()> {
+        self.job.lock().await
+    }
+}

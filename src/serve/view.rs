@@ -1,0 +1,159 @@
+//! `GET /api/view`: what the page draws, in one compact document. It is sim.json without what a
+//! drawing does not need and a 10 000-threat mission makes large: the graph, the sampled tracks
+//! (the page evaluates the line/arc pieces itself), and the threat lists of each decision.
+//!
+//! ```jsonc
+//! {
+//!   "scenario": { ... },                 // as GET /api/scenario
+//!   "file_popups": 1,                    // scenario.popup[..file_popups] came from the file, the rest from users
+//!   "triangulation": { "vertices", "threat_vertex", "triangles", "no_fly" },   // t = 0, as plan.json
+//!   "final_triangulation": { ... },      // with every detected pop-up inserted (absent: none detected)
+//!   "costs": { ... }, "assignment": { ... }, "routes": [ ... ],                // as plan.json
+//!   "events": [{"t", "kind", "uav"?, "target"?, "threat"?, "by"?, "routes"?, "unrouted"?,
+//!               "compute_s"?, "objective"?}, ...],                           // sim.json's, trimmed
+//!   "summary": { ... }                   // end_time, status, reason, destroyed, fate
+//! }
+//! ```
+
+use super::state::Mission;
+use crate::export::json::{AssignmentDoc, CostsDoc, RouteDoc, TriangulationDoc};
+use crate::scenario::{Scenario, Threat};
+use crate::sim::{DecisionRecord, EndStatus, EventKind, UavFate};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+#[derive(Serialize)]
+struct View<'a> {
+    scenario: &'a Scenario,
+    file_popups: usize,
+    triangulation: TriangulationDoc,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    final_triangulation: Option<TriangulationDoc>,
+    costs: CostsDoc,
+    assignment: Option<AssignmentDoc>,
+    routes: Vec<RouteDoc<'a>>,
+    events: Vec<ViewEvent<'a>>,
+    summary: ViewSummary<'a>,
+}
+
+#[derive(Serialize, Default)]
+struct ViewEvent<'a> {
+    t: f64,
+    kind: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    uav: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    target: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    threat: Option<Threat>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    popup: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    by: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    routes: Option<Vec<RouteDoc<'a>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    unrouted: Option<Vec<&'a str>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    compute_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    objective: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    status: Option<EndStatus>,
+}
+
+#[derive(Serialize)]
+struct ViewSummary<'a> {
+    end_time: f64,
+    status: EndStatus,
+    reason: &'static str,
+    destroyed: BTreeMap<&'a str, f64>,
+    fate: Vec<UavFate>,
+}
+
+/// A replan or reassignment: its routes, unrouted UAVs and compute time.
+fn decision_event<'a>(s: &'a Scenario, t: f64, kind: &'static str, r: &'a DecisionRecord) -> ViewEvent<'a> {
+    ViewEvent {
+        t,
+        kind,
+        routes: Some(r.routes.iter().map(|x| RouteDoc::new(s, x)).collect()),
+        unrouted: Some(r.unrouted.iter().map(|&i| s.uavs[i].id.as_str()).collect()),
+        compute_s: Some(r.compute_s),
+        ..ViewEvent::default()
+    }
+}
+
+/// The view document of `m` (compact JSON bytes).
+pub fn view_json(m: &Mission) -> Vec<u8> {
+    let sim = &m.sim;
+    let s = &sim.scenario;
+    let plan = &sim.initial;
+    let d = &plan.decision;
+    let uid = |i: usize| s.uavs[i].id.as_str();
+    let tid = |j: usize| s.targets[j].id.as_str();
+    let decision = |t, kind, r| decision_event(s, t, kind, r);
+    let events = sim
+        .events
+        .iter()
+        .map(|e| {
+            let t = e.t;
+            match &e.kind {
+                EventKind::PopupDetected { popup, threat, by, .. } => ViewEvent {
+                    t,
+                    kind: "popup_detected",
+                    threat: Some(*threat),
+                    popup: Some(*popup),
+                    by: by.map(uid),
+                    ..ViewEvent::default()
+                },
+                EventKind::Replan(r) => decision(t, "replan", r),
+                EventKind::Reassign { record, objective } => {
+                    ViewEvent { objective: objective.is_finite().then_some(*objective), ..decision(t, "reassign", record) }
+                }
+                EventKind::Strike { uav, target, .. } => {
+                    ViewEvent { t, kind: "strike", uav: Some(uid(*uav)), target: Some(tid(*target)), ..ViewEvent::default() }
+                }
+                EventKind::TargetDestroyed { target } => {
+                    ViewEvent { t, kind: "target_destroyed", target: Some(tid(*target)), ..ViewEvent::default() }
+                }
+                EventKind::Loiter { uav, target } => {
+                    ViewEvent { t, kind: "loiter", uav: Some(uid(*uav)), target: Some(tid(*target)), ..ViewEvent::default() }
+                }
+                EventKind::Hold { uav, target } => {
+                    ViewEvent { t, kind: "hold", uav: Some(uid(*uav)), target: Some(tid(*target)), ..ViewEvent::default() }
+                }
+                EventKind::End { status } => ViewEvent { t, kind: "end", status: Some(*status), ..ViewEvent::default() },
+            }
+        })
+        .collect();
+    let detected = sim.events.iter().any(|e| matches!(e.kind, EventKind::PopupDetected { .. }));
+    let final_triangulation = detected.then(|| {
+        let tri = &sim.final_planner.triangulation;
+        TriangulationDoc {
+            vertices: tri.vertices().into_iter().map(<[f64; 2]>::from).collect(),
+            threat_vertex: (0..tri.num_vertices()).map(|i| tri.is_threat_vertex(i)).collect(),
+            triangles: tri.triangles().collect(),
+            no_fly: sim.final_no_fly.clone(),
+            vertices_lat_lon: None,
+        }
+    });
+    let sm = &sim.summary;
+    let view = View {
+        scenario: s,
+        file_popups: m.file_popups,
+        triangulation: TriangulationDoc::new(&plan.planner.triangulation, &d.paths.graph),
+        final_triangulation,
+        costs: CostsDoc::new(&d.paths.costs),
+        assignment: AssignmentDoc::new(s, d, &plan.patterns, plan.patterns_missing.as_ref(), plan.solver),
+        routes: d.routes.iter().map(|r| RouteDoc::new(s, r)).collect(),
+        events,
+        summary: ViewSummary {
+            end_time: sm.end_time,
+            status: sm.status,
+            reason: sm.status.reason(),
+            destroyed: s.targets.iter().zip(&sm.destroyed).filter_map(|(t, d)| d.map(|d| (t.id.as_str(), d))).collect(),
+            fate: sm.fate.clone(),
+        },
+    };
+    serde_json::to_vec(&view).expect("documents serialise")
+}
