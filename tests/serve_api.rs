@@ -191,6 +191,11 @@ async fn hostile_popups_are_refused() {
     let v = refused(&app, bad(&format!(r#"{{"position": [100, 100], "t": {}}}"#, end + 1.0)), StatusCode::UNPROCESSABLE_ENTITY).await;
     assert_eq!(v["field"], "t");
     refused(&app, bad(r#"{"position": [100, 100], "t": -1}"#), StatusCode::UNPROCESSABLE_ENTITY).await;
+    // At the very end every target is destroyed (the paper mission completes): nothing flies,
+    // nothing to replan, nothing added.
+    assert_eq!(sim["summary"]["status"], "completed");
+    let v = refused(&app, bad(&format!(r#"{{"position": [100, 100], "t": {end}}}"#)), StatusCode::CONFLICT).await;
+    assert!(v["error"].as_str().unwrap().contains("not added"), "{v}");
     // Wrong or missing content type.
     refused(&app, with_body("POST", "/api/popup", Some("text/plain"), r#"{"position": [100, 100], "t": 1}"#), StatusCode::UNSUPPORTED_MEDIA_TYPE).await;
     refused(&app, with_body("POST", "/api/popup", None, r#"{"position": [100, 100], "t": 1}"#), StatusCode::UNSUPPORTED_MEDIA_TYPE).await;
@@ -271,4 +276,35 @@ async fn a_burst_gets_some_429s_and_the_server_keeps_serving() {
     get_json(&app, "/api/sim").await;
     let (status, _, _) = send(&app, req()).await;
     assert_eq!(status, StatusCode::OK);
+}
+
+/// `value` without the wall-clock fields (`compute_s`, `report_s`, `timings`), recursively.
+fn without_clocks(value: &mut Value) {
+    match value {
+        Value::Object(m) => {
+            for k in ["compute_s", "report_s", "timings"] {
+                m.remove(k);
+            }
+            m.values_mut().for_each(without_clocks);
+        }
+        Value::Array(a) => a.iter_mut().for_each(without_clocks),
+        _ => {}
+    }
+}
+
+#[test]
+fn a_popup_mission_reusing_the_t0_plan_is_the_mission_simulated_from_scratch() {
+    let s = scenario::load_str(PAPER, Format::Toml).unwrap();
+    let opts = SimOptions::default();
+    let m = Mission::simulate(s.clone(), s.popups.len(), &opts).unwrap();
+    let popup = uavcoop::scenario::Popup { position: uavcoop::geom::Vec2::new(4000.0, 3000.0), strength: 1.0, time: Some(50.0) };
+    let with = m.with_popup(popup);
+    let reused = m.with_popups(with.clone(), &opts).unwrap();
+    let fresh = Mission::simulate(with, s.popups.len(), &opts).unwrap();
+    let mut a: Value = serde_json::from_slice(&reused.sim_json()).unwrap();
+    let mut b: Value = serde_json::from_slice(&fresh.sim_json()).unwrap();
+    without_clocks(&mut a);
+    without_clocks(&mut b);
+    assert_eq!(a, b);
+    assert!(reused.decision_after_popup(s.popups.len()).is_some());
 }

@@ -12,6 +12,8 @@ pub fn run(s: Scenario, bind: IpAddr, port: u16, progress: &Progress) -> Result<
     let opts = SimOptions::default();
     let file_popups = s.popups.len();
     let mission = Mission::simulate(s, file_popups, &opts).map_err(sim_failure)?;
+    // The page's document is ready before the first page asks for it.
+    mission.view_json();
     progress.finish();
     uavcoop::serve::run(AppState::new(mission, opts), bind, port).map_err(Failure::Internal)
 }

@@ -106,12 +106,7 @@ async fn job<T: Send + 'static>(
     state: &AppState,
     work: impl FnOnce(Arc<Mission>) -> Result<T, ApiError> + Send + 'static,
 ) -> Result<T, ApiError> {
-    let Some(_slot) = state.try_slot() else {
-        return Err(ApiError::new(
-            StatusCode::TOO_MANY_REQUESTS,
-            format!("the planner is busy ({} jobs running or queued); try again shortly", super::state::JOB_SLOTS),
-        ));
-    };
+    let Some(_slot) = state.try_slot() else { return Err(busy()) };
     let _running = state.lock_job().await;
     let current = state.current();
     tokio::task::spawn_blocking(move || work(current))
@@ -122,28 +117,35 @@ async fn job<T: Send + 'static>(
 /// `GET /api/scenario`: the current scenario (the `scenario` section of plan.json, user pop-ups
 /// included as timed pop-ups).
 pub async fn get_scenario(State(st): State<Arc<AppState>>) -> Response {
-    json_bytes(st.current().scenario_json())
+    let m = current(&st).await;
+    json_bytes(m.scenario_json())
 }
 
 /// `GET /api/plan`: plan.json of the t = 0 plan.
 pub async fn get_plan(State(st): State<Arc<AppState>>) -> Result<Response, ApiError> {
-    let m = st.current();
+    let m = current(&st).await;
     let bytes = blocking(move || m.plan_json()).await?;
     Ok(json_bytes(bytes))
 }
 
 /// `GET /api/sim`: sim.json of the current mission.
 pub async fn get_sim(State(st): State<Arc<AppState>>) -> Result<Response, ApiError> {
-    let m = st.current();
+    let m = current(&st).await;
     let bytes = blocking(move || m.sim_json()).await?;
     Ok(json_bytes(bytes))
 }
 
 /// `GET /api/view`: the page's compact document ([`super::view`]).
 pub async fn get_view(State(st): State<Arc<AppState>>) -> Result<Response, ApiError> {
-    let m = st.current();
+    let m = current(&st).await;
     let bytes = blocking(move || m.view_json()).await?;
     Ok(json_bytes(bytes))
+}
+
+/// The current mission, once no pop-up's mission is being completed.
+async fn current(st: &AppState) -> Arc<Mission> {
+    let _settled = st.settled().await;
+    st.current()
 }
 
 /// Serialising a large document runs off the async threads.
@@ -177,6 +179,7 @@ pub async fn put_scenario(State(st): State<Arc<AppState>>, headers: HeaderMap, b
     job(&st, move |_| {
         let file_popups = s.popups.len();
         let m = Mission::simulate(s, file_popups, &opts).map_err(ApiError::sim)?;
+        m.view_json();
         let bytes = m.scenario_json();
         st2.replace(m);
         Ok(json_bytes(bytes))
@@ -232,46 +235,67 @@ pub async fn post_popup(State(st): State<Arc<AppState>>, headers: HeaderMap, b: 
         e.field = Some("strength".into());
         return Err(e);
     }
+    let Some(slot) = st.try_slot() else { return Err(busy()) };
+    let running = st.lock_job().await;
+    let m = st.current();
+    let p = crate::geom::Vec2::new(x, y);
+    if let Some((field, why)) = super::state::popup_refusal(&m, p, req.t) {
+        let mut e = ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, why);
+        e.field = Some(field.into());
+        return Err(e);
+    }
+    // Two steps on one blocking thread, the job's place and lock held throughout: the mission up
+    // to t (cheap when t is early) gives the answer at once; the whole mission follows, and
+    // reads wait for it.
+    let unsettled = st.unsettle().await;
+    let (tx, rx) = tokio::sync::oneshot::channel::<Result<Vec<u8>, ApiError>>();
     let opts = st.options;
     let st2 = st.clone();
-    job(&st, move |m| {
-        let r = &m.scenario.region;
-        let p = crate::geom::Vec2::new(x, y);
-        if !r.contains(p) {
-            let mut e = ApiError::new(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                format!(
-                    "position = [{}, {}]: outside the region [{}, {}] to [{}, {}]",
-                    Short(x), Short(y), Short(r.min.x), Short(r.min.y), Short(r.max.x), Short(r.max.y)
-                ),
-            );
-            e.field = Some("position".into());
-            return Err(e);
-        }
-        let end = m.sim.summary.end_time;
-        if req.t < 0.0 || req.t > end {
-            let mut e = ApiError::new(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                format!("t = {}: must be from 0 to the end of the current simulation, {} s", Short(req.t), Short(end)),
-            );
-            e.field = Some("t".into());
-            return Err(e);
-        }
-        let popup = Popup { position: p, strength: req.strength, time: Some(req.t) };
-        let index = m.scenario.popups.len();
-        let next = m.with_popups(m.with_popup(popup), &opts).map_err(ApiError::sim)?;
-        let Some(ev) = next.decision_after_popup(index) else {
-            return Err(ApiError::new(
-                StatusCode::CONFLICT,
-                format!("no UAV is flying at t = {} s (the mission is over by then): nothing to replan; the pop-up was not added", Short(req.t)),
-            ));
+    let t = req.t;
+    tokio::task::spawn_blocking(move || {
+        let (_slot, _running, _unsettled) = (slot, running, unsettled);
+        let scenario = m.with_popup(Popup { position: p, strength: req.strength, time: Some(t) });
+        let index = scenario.popups.len() - 1;
+        let first = match m.simulate_until(&scenario, t, &opts) {
+            Ok(sim) => sim,
+            Err(e) => return drop(tx.send(Err(ApiError::sim(e)))),
         };
-        let bytes = crate::export::sim::event_json(&next.sim, ev)
-            .ok_or_else(|| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal error: decision event missing"))?;
-        st2.replace(next);
-        Ok(([(header::CONTENT_TYPE, "application/json")], bytes).into_response())
-    })
-    .await
+        let Some(ev) = super::state::decision_after_popup(&first, index) else {
+            let why = format!("no UAV is flying at t = {} s (the mission is over by then): nothing to replan; the pop-up was not added", Short(t));
+            return drop(tx.send(Err(ApiError::new(StatusCode::CONFLICT, why))));
+        };
+        let Some(bytes) = crate::export::sim::event_json(&first, ev) else {
+            return drop(tx.send(Err(ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal error: decision event missing"))));
+        };
+        // The whole mission with the pop-up; its decision at t is the one answered (the same
+        // computation, deterministic), so it carries the answered event's wall times.
+        let _ = tx.send(Ok(bytes.clone()));
+        match m.with_popups(scenario, &opts) {
+            Ok(mut next) => {
+                match next.decision_after_popup(index) {
+                    Some(k) => next.time_decision_as(k, &first.events[ev]),
+                    None => eprintln!("internal error: the pop-up at t = {t} s made no decision in the whole mission"),
+                }
+                if next.decision_after_popup(index).and_then(|k| crate::export::sim::event_json(&next.sim, k)) != Some(bytes) {
+                    eprintln!("internal error: the whole mission's decision at t = {t} s differs from the one answered");
+                }
+                next.view_json();
+                st2.replace(next);
+            }
+            Err(e) => eprintln!("error: the mission with the pop-up at t = {t} s could not be completed: {e}"),
+        }
+    });
+    match rx.await {
+        Ok(r) => Ok(([(header::CONTENT_TYPE, "application/json")], r?).into_response()),
+        Err(_) => Err(ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal error: the planning job failed")),
+    }
+}
+
+fn busy() -> ApiError {
+    ApiError::new(
+        StatusCode::TOO_MANY_REQUESTS,
+        format!("the planner is busy ({} jobs running or queued); try again shortly", super::state::JOB_SLOTS),
+    )
 }
 
 /// Ground-station files of the t = 0 plan, or why there are none.
@@ -289,7 +313,7 @@ fn ground(m: &Mission, format: ExportFormat) -> Result<Vec<(String, Vec<u8>)>, A
 
 /// `GET /api/export/geojson`: plan.geojson of the t = 0 plan (409 without an origin).
 pub async fn get_geojson(State(st): State<Arc<AppState>>) -> Result<Response, ApiError> {
-    let m = st.current();
+    let m = current(&st).await;
     let files = blocking(move || ground(&m, ExportFormat::GeoJson)).await??;
     let (name, bytes) = files.into_iter().next().ok_or_else(|| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "no GeoJSON file"))?;
     Ok(download(bytes, "application/geo+json", &name))
@@ -297,7 +321,7 @@ pub async fn get_geojson(State(st): State<Arc<AppState>>) -> Result<Response, Ap
 
 /// `GET /api/export/qgc`: the QGroundControl plan files' names (`qgc/<UAV>.plan`).
 pub async fn get_qgc_list(State(st): State<Arc<AppState>>) -> Result<Response, ApiError> {
-    let m = st.current();
+    let m = current(&st).await;
     let files = blocking(move || ground(&m, ExportFormat::Qgc)).await??;
     let names: Vec<&str> = files.iter().map(|(n, _)| n.trim_start_matches("qgc/")).collect();
     Ok(([(header::CONTENT_TYPE, "application/json")], serde_json::json!({ "files": names }).to_string()).into_response())
@@ -305,7 +329,7 @@ pub async fn get_qgc_list(State(st): State<Arc<AppState>>) -> Result<Response, A
 
 /// `GET /api/export/qgc/{file}`: one UAV's QGroundControl `.plan` (404 for an unknown file).
 pub async fn get_qgc(State(st): State<Arc<AppState>>, Path(file): Path<String>) -> Result<Response, ApiError> {
-    let m = st.current();
+    let m = current(&st).await;
     let files = blocking(move || ground(&m, ExportFormat::Qgc)).await??;
     let wanted = format!("qgc/{file}");
     let (_, bytes) = files

@@ -5,8 +5,9 @@ use crate::decide::MissionPlan;
 use crate::export::{self, json};
 use crate::scenario::{Popup, Scenario};
 use crate::sim::{EventKind, SimError, SimOptions, SimResult, simulate, simulate_planned};
+use crate::scenario::Short;
 use std::sync::{Arc, OnceLock, RwLock};
-use tokio::sync::{Mutex, OwnedSemaphorePermit, Semaphore};
+use tokio::sync::{Mutex, OwnedMutexGuard, OwnedRwLockWriteGuard, OwnedSemaphorePermit, RwLock as AsyncRwLock, RwLockReadGuard, Semaphore};
 
 /// Planning jobs admitted at once: the one running and those waiting behind it. A job request
 /// past it is answered 429 at once.
@@ -59,6 +60,18 @@ impl Mission {
         })
     }
 
+    /// The simulation of `scenario` (this mission's, with pop-ups added) up to `t` only (s): its
+    /// `time_limit` cut to `t`, the t = 0 plan reused. Everything up to and including the
+    /// decisions at `t` is what the whole run gives (the run is deterministic and nothing before
+    /// the limit depends on it), at a fraction of the cost when `t` is early.
+    pub fn simulate_until(&self, scenario: &Scenario, t: f64, opts: &SimOptions) -> Result<SimResult, SimError> {
+        let mut cut = scenario.clone();
+        cut.simulation.time_limit = cut.simulation.time_limit.min(t);
+        let mut initial = self.sim.initial.clone();
+        initial.scenario = cut.clone();
+        simulate_planned(&cut, initial, opts)
+    }
+
     /// The t = 0 plan.
     pub fn plan(&self) -> &MissionPlan {
         &self.sim.initial
@@ -92,18 +105,41 @@ impl Mission {
         s
     }
 
-    /// The index in `sim.events` of the decision (a `replan`, or a `reassign` when a target fell
-    /// at the same instant) that followed the detection of pop-up `popup`, if any.
-    pub fn decision_after_popup(&self, popup: usize) -> Option<usize> {
-        let events = &self.sim.events;
-        let at = events.iter().position(|e| matches!(e.kind, EventKind::PopupDetected { popup: k, .. } if k == popup))?;
-        let t = events[at].t;
-        events[at..]
-            .iter()
-            .take_while(|e| e.t == t)
-            .position(|e| matches!(e.kind, EventKind::Replan(_) | EventKind::Reassign { .. }))
-            .map(|k| at + k)
+    /// The decision at index `ev` takes its wall-clock figures (`compute_s`, `report_s`) from
+    /// `from` (the same decision computed by an earlier run, whose event was already answered).
+    pub fn time_decision_as(&mut self, ev: usize, from: &crate::sim::Event) {
+        let rec = |k: &EventKind| match k {
+            EventKind::Replan(r) | EventKind::Reassign { record: r, .. } => Some((r.compute_s, r.report_s)),
+            _ => None,
+        };
+        let Some((c, r)) = rec(&from.kind) else { return };
+        if let Some(e) = self.sim.events.get_mut(ev) {
+            if let EventKind::Replan(x) | EventKind::Reassign { record: x, .. } = &mut e.kind {
+                x.compute_s = c;
+                x.report_s = r;
+            }
+        }
     }
+
+    /// The index in `sim.events` of the decision that followed the detection of pop-up
+    /// `popup` ([`decision_after_popup`]).
+    pub fn decision_after_popup(&self, popup: usize) -> Option<usize> {
+        decision_after_popup(&self.sim, popup)
+    }
+}
+
+/// The index in `sim.events` of the decision (a `replan`, or a `reassign` when a target fell at
+/// the same instant) that followed the detection of pop-up `popup`, if any (none when no UAV
+/// flies by then).
+pub fn decision_after_popup(sim: &SimResult, popup: usize) -> Option<usize> {
+    let events = &sim.events;
+    let at = events.iter().position(|e| matches!(e.kind, EventKind::PopupDetected { popup: k, .. } if k == popup))?;
+    let t = events[at].t;
+    events[at..]
+        .iter()
+        .take_while(|e| e.t == t)
+        .position(|e| matches!(e.kind, EventKind::Replan(_) | EventKind::Reassign { .. }))
+        .map(|k| at + k)
 }
 
 /// The server's state, shared by the handlers.
@@ -113,7 +149,10 @@ pub struct AppState {
     /// Admission to the planning queue ([`JOB_SLOTS`]).
     slots: Arc<Semaphore>,
     /// Held by the one running planning job.
-    job: Mutex<()>,
+    job: Arc<Mutex<()>>,
+    /// Held (written) while a pop-up's mission is being completed after its answer: reads wait
+    /// for it, so that they see the mission with that pop-up.
+    settled: Arc<AsyncRwLock<()>>,
     /// Simulation options of every job.
     pub options: SimOptions,
 }
@@ -127,7 +166,8 @@ impl AppState {
         AppState {
             current: RwLock::new(Arc::new(mission)),
             slots: Arc::new(Semaphore::new(JOB_SLOTS)),
-            job: Mutex::new(()),
+            job: Arc::new(Mutex::new(())),
+            settled: Arc::new(AsyncRwLock::new(())),
             options,
         }
     }
@@ -156,7 +196,36 @@ impl AppState {
 
     /// Wait for the running job (if any) to finish; jobs run one at a time in the order they
     /// get here.
-    pub async fn lock_job(&self) -> tokio::sync::MutexGuard<'_, ()> {
-        self.job.lock().await
+    pub async fn lock_job(&self) -> OwnedMutexGuard<()> {
+        self.job.clone().lock_owned().await
     }
+
+    /// Wait until no pop-up's mission is being completed (reads call this first).
+    pub async fn settled(&self) -> RwLockReadGuard<'_, ()> {
+        self.settled.read().await
+    }
+
+    /// Make reads wait until the guard is dropped.
+    pub async fn unsettle(&self) -> OwnedRwLockWriteGuard<()> {
+        self.settled.clone().write_owned().await
+    }
+}
+
+/// Why a pop-up could not be added to `m` at `t` (s), as (field, message); None: it can.
+pub fn popup_refusal(m: &Mission, p: crate::geom::Vec2, t: f64) -> Option<(&'static str, String)> {
+    let r = &m.scenario.region;
+    if !r.contains(p) {
+        return Some((
+            "position",
+            format!(
+                "position = [{}, {}]: outside the region [{}, {}] to [{}, {}]",
+                Short(p.x), Short(p.y), Short(r.min.x), Short(r.min.y), Short(r.max.x), Short(r.max.y)
+            ),
+        ));
+    }
+    let end = m.sim.summary.end_time;
+    if !(0.0..=end).contains(&t) {
+        return Some(("t", format!("t = {}: must be from 0 to the end of the current simulation, {} s", Short(t), Short(end))));
+    }
+    None
 }

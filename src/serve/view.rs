@@ -1,6 +1,7 @@
 //! `GET /api/view`: what the page draws, in one compact document. It is sim.json without what a
 //! drawing does not need and a 10 000-threat mission makes large: the graph, the sampled tracks
-//! (the page evaluates the line/arc pieces itself), and the threat lists of each decision.
+//! (the page evaluates the line/arc pieces itself), the threat lists of each decision, the
+//! routes' figures and portals, and the pattern table's assignments.
 //!
 //! ```jsonc
 //! {
@@ -8,7 +9,10 @@
 //!   "file_popups": 1,                    // scenario.popup[..file_popups] came from the file, the rest from users
 //!   "triangulation": { "vertices", "threat_vertex", "triangles", "no_fly" },   // t = 0, as plan.json
 //!   "final_triangulation": { ... },      // with every detected pop-up inserted (absent: none detected)
-//!   "costs": { ... }, "assignment": { ... }, "routes": [ ... ],                // as plan.json
+//!   "costs": { ... },                   // as plan.json
+//!   "assignment": {"targets", "objective", "pattern", "patterns": [{"pattern", "objective"}]},
+//!   "routes": [{"uav", "target", "pieces": [[x, y, heading, length, curvature], ...],
+//!               "midpoints": [[x, y], ...]}],                               // the t = 0 routes
 //!   "events": [{"t", "kind", "uav"?, "target"?, "threat"?, "by"?, "routes"?, "unrouted"?,
 //!               "compute_s"?, "objective"?}, ...],                           // sim.json's, trimmed
 //!   "summary": { ... }                   // end_time, status, reason, destroyed, fate
@@ -16,7 +20,8 @@
 //! ```
 
 use super::state::Mission;
-use crate::export::json::{AssignmentDoc, CostsDoc, RouteDoc, TriangulationDoc};
+use crate::decide::Route;
+use crate::export::json::{AssignmentDoc, CostsDoc, TriangulationDoc};
 use crate::scenario::{Scenario, Threat};
 use crate::sim::{DecisionRecord, EndStatus, EventKind, UavFate};
 use serde::Serialize;
@@ -30,8 +35,8 @@ struct View<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     final_triangulation: Option<TriangulationDoc>,
     costs: CostsDoc,
-    assignment: Option<AssignmentDoc>,
-    routes: Vec<RouteDoc<'a>>,
+    assignment: Option<ViewAssignment>,
+    routes: Vec<ViewRoute<'a>>,
     events: Vec<ViewEvent<'a>>,
     summary: ViewSummary<'a>,
 }
@@ -51,7 +56,7 @@ struct ViewEvent<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     by: Option<&'a str>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    routes: Option<Vec<RouteDoc<'a>>>,
+    routes: Option<Vec<ViewRoute<'a>>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     unrouted: Option<Vec<&'a str>>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -60,6 +65,53 @@ struct ViewEvent<'a> {
     objective: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     status: Option<EndStatus>,
+}
+
+/// A route: its trajectory pieces as `[x, y, heading, length, curvature]` (m, rad, m, 1/m) and
+/// its graph waypoints.
+#[derive(Serialize)]
+struct ViewRoute<'a> {
+    uav: &'a str,
+    target: &'a str,
+    pieces: Vec<[f64; 5]>,
+    midpoints: Vec<[f64; 2]>,
+}
+
+impl<'a> ViewRoute<'a> {
+    fn new(s: &'a Scenario, r: &Route) -> Self {
+        ViewRoute {
+            uav: &s.uavs[r.uav].id,
+            target: &s.targets[r.target].id,
+            pieces: r.trajectory.pieces().iter().map(|p| [p.start.x, p.start.y, p.heading, p.length, p.curvature]).collect(),
+            midpoints: r.waypoints.iter().map(|w| [w.midpoint.x, w.midpoint.y]).collect(),
+        }
+    }
+}
+
+/// The optimum and the Fig. 9 rows (pattern and objective; null: not computed in the budget).
+#[derive(Serialize)]
+struct ViewAssignment {
+    targets: Vec<Option<String>>,
+    objective: f64,
+    pattern: Vec<usize>,
+    patterns: Vec<ViewPattern>,
+}
+
+#[derive(Serialize)]
+struct ViewPattern {
+    pattern: Vec<usize>,
+    objective: Option<f64>,
+}
+
+impl From<AssignmentDoc> for ViewAssignment {
+    fn from(a: AssignmentDoc) -> Self {
+        ViewAssignment {
+            targets: a.targets,
+            objective: a.objective,
+            pattern: a.pattern,
+            patterns: a.patterns.into_iter().map(|p| ViewPattern { pattern: p.pattern, objective: p.objective }).collect(),
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -76,7 +128,7 @@ fn decision_event<'a>(s: &'a Scenario, t: f64, kind: &'static str, r: &'a Decisi
     ViewEvent {
         t,
         kind,
-        routes: Some(r.routes.iter().map(|x| RouteDoc::new(s, x)).collect()),
+        routes: Some(r.routes.iter().map(|x| ViewRoute::new(s, x)).collect()),
         unrouted: Some(r.unrouted.iter().map(|&i| s.uavs[i].id.as_str()).collect()),
         compute_s: Some(r.compute_s),
         ..ViewEvent::default()
@@ -144,8 +196,8 @@ pub fn view_json(m: &Mission) -> Vec<u8> {
         triangulation: TriangulationDoc::new(&plan.planner.triangulation, &d.paths.graph),
         final_triangulation,
         costs: CostsDoc::new(&d.paths.costs),
-        assignment: AssignmentDoc::new(s, d, &plan.patterns, plan.patterns_missing.as_ref(), plan.solver),
-        routes: d.routes.iter().map(|r| RouteDoc::new(s, r)).collect(),
+        assignment: AssignmentDoc::new(s, d, &plan.patterns, plan.patterns_missing.as_ref(), plan.solver).map(ViewAssignment::from),
+        routes: d.routes.iter().map(|r| ViewRoute::new(s, r)).collect(),
         events,
         summary: ViewSummary {
             end_time: sm.end_time,

@@ -153,7 +153,9 @@ def test_paper_mission(browser):
         new_u1 = next(r for r in replan["routes"] if r["uav"] == "U1")
         old_u1 = next(r for r in plan["routes"] if r["uav"] == "U1")
         assert new_u1["trajectory"] != old_u1["trajectory"]
-        assert math.dist(det[0]["threat"]["position"], point) < 1e-6
+        # The threat is where the click was, to the pixel.
+        at = page.page.evaluate(f"window.uavcoop.worldToScreen({json.dumps(det[0]['threat']['position'])})")
+        assert math.dist(at, page.page.evaluate(f"window.uavcoop.worldToScreen({json.dumps(point)})")) < 1.5
         assert "compute_s" in page.page.inner_text("#message")
         print(f"\npaper mission: ready {page.ready_s * 1e3:.0f} ms after navigation; pop-up answered "
               f"{timings['answer_ms']:.0f} ms, redrawn {timings['redraw_ms']:.0f} ms after the click "

@@ -5,7 +5,7 @@
   const $ = (id) => document.getElementById(id);
   const canvas = $('map');
   const ctx = canvas.getContext('2d');
-  const PALETTE = ['#f5c542', '#7fd1ff', '#b388ff', '#69f0ae', '#ff8a65', '#f48fb1', '#aed581', '#4dd0e1', '#ffd180', '#90caf9'];
+  const PALETTE = ['#f5c542', '#7fd1ff', '#b388ff', '#69f0ae', '#ff8a65', '#f48fb1', '#aed581', '#4dd0e1', '#ffd180', '#e0e0e0'];
   const PICK_PX = 8;          // hover and drag reach (CSS px)
   const CLICK_PX = 4;         // a press that moves less than this is a click
   const ARC_STEP_RAD = 0.08;  // arcs drawn as chords of at most this turn
@@ -72,6 +72,11 @@
 
   const totalLength = (pieces) => pieces.reduce((a, p) => a + p.length, 0);
 
+  // A trajectory piece from GET /api/view (`[x, y, heading, length, curvature]`) or from a
+  // sim.json route (`{start, heading, length, curvature, ...}`).
+  const toPiece = (p) => (Array.isArray(p) ? { start: [p[0], p[1]], heading: p[2], length: p[3], curvature: p[4] } : p);
+  const routePieces = (r) => (r.pieces || r.trajectory).map(toPiece);
+
   // ---------- the mission as flights ----------
   function buildFlights() {
     const s = view.scenario;
@@ -84,10 +89,10 @@
       fl.push({ t0, t1: Infinity, speed: s.uav[i].speed, target, pieces, poly: polyline(pieces), length: totalLength(pieces) });
     };
     const stop = (i, t1) => { const fl = flights[i]; if (fl.length) fl[fl.length - 1].t1 = t1; };
-    for (const r of view.routes) start(uavIndex.get(r.uav), 0, r.trajectory, targetIndex.get(r.target));
+    for (const r of view.routes) start(uavIndex.get(r.uav), 0, routePieces(r), targetIndex.get(r.target));
     for (const e of view.events) {
       if (e.kind === 'replan' || e.kind === 'reassign') {
-        for (const r of e.routes) start(uavIndex.get(r.uav), e.t, r.trajectory, targetIndex.get(r.target));
+        for (const r of e.routes) start(uavIndex.get(r.uav), e.t, routePieces(r), targetIndex.get(r.target));
       } else if (e.kind === 'strike' || e.kind === 'hold') {
         stop(uavIndex.get(e.uav), e.t);
       } else if (e.kind === 'loiter') {
@@ -254,7 +259,7 @@
       for (const r of view.routes) {
         const u = s.uav.find((x) => x.id === r.uav);
         const tg = s.target.find((x) => x.id === r.target);
-        const pts = [u.position, ...r.waypoints.map((w) => w.midpoint), tg.position];
+        const pts = [u.position, ...r.midpoints, tg.position];
         ctx.beginPath();
         pts.forEach((p, k) => { const [x, y] = toScreen(p[0], p[1]); if (k) ctx.lineTo(x, y); else ctx.moveTo(x, y); });
         ctx.stroke();
@@ -426,6 +431,7 @@
   async function load(first) {
     const t0 = performance.now();
     const [v, sc] = await Promise.all([fetchJson('/api/view'), fetchJson('/api/scenario')]);
+    const fetched = performance.now();
     view = v; scenario = sc;
     api.view = view;
     api.viewVersion = (api.viewVersion || 0) + 1;
@@ -434,9 +440,13 @@
     t = Math.min(t, endTime);
     buildFlights();
     if (first) { resize(); fit(); }
+    const built = performance.now();
     fillPanels();
+    const filled = performance.now();
     drawFrame();
-    api.timings.load_ms = performance.now() - t0;
+    const now = performance.now();
+    api.timings.load = { fetch_ms: fetched - t0, flights_ms: built - fetched, panels_ms: filled - built, draw_ms: now - filled };
+    api.timings.load_ms = now - t0;
   }
 
   function message(text, kind) {
@@ -496,6 +506,24 @@
     tip.style.top = `${py + 14}px`;
   }
 
+  // A decision answered by POST /api/popup (sim.json's event), drawn at once: each routed UAV
+  // leaves its flight at the decision's time for the new one. The whole mission follows.
+  function applyDecision(ev, position) {
+    const s = view.scenario;
+    const uavIndex = new Map(s.uav.map((u, i) => [u.id, i]));
+    const targetIndex = new Map(s.target.map((x, j) => [x.id, j]));
+    for (const r of ev.routes) {
+      const i = uavIndex.get(r.uav);
+      const fl = flights[i].filter((f) => f.t0 < ev.t);
+      if (fl.length) fl[fl.length - 1].t1 = ev.t;
+      const pieces = routePieces(r);
+      fl.push({ t0: ev.t, t1: Infinity, speed: s.uav[i].speed, target: targetIndex.get(r.target), pieces, poly: polyline(pieces), length: totalLength(pieces) });
+      flights[i] = fl;
+    }
+    s.popup.push({ position, strength: 1, time: ev.t });
+    view.events.push({ t: ev.t, kind: 'popup_detected', popup: s.popup.length - 1, threat: { position, strength: 1 } });
+  }
+
   async function addPopup(x, y) {
     if (busy) return;
     busy = true;
@@ -507,11 +535,17 @@
         body: JSON.stringify({ position: [x, y], t }),
       });
       const answered = performance.now();
-      await load(false);
+      applyDecision(ev, [x, y]);
+      drawFrame();
       const redrawn = performance.now();
-      api.timings.popup = { answer_ms: answered - clicked, redraw_ms: redrawn - clicked, compute_s: ev.compute_s, kind: ev.kind };
+      const timing = { answer_ms: answered - clicked, redraw_ms: redrawn - clicked, compute_s: ev.compute_s, kind: ev.kind };
+      const summary = `${ev.kind} at t = ${ev.t.toFixed(1)} s: ${ev.routes.length} UAVs, compute_s = ${(1e3 * ev.compute_s).toFixed(1)} ms; redrawn ${timing.redraw_ms.toFixed(0)} ms after the click`;
+      message(`${summary}; completing the mission…`, 'ok');
+      await load(false);
+      timing.mission_ms = performance.now() - clicked;
+      api.timings.popup = timing;
       api.lastPopupEvent = ev;
-      message(`${ev.kind} at t = ${ev.t.toFixed(1)} s: ${ev.routes.length} UAVs, compute_s = ${(1e3 * ev.compute_s).toFixed(1)} ms; redrawn ${(redrawn - clicked).toFixed(0)} ms after the click`, 'ok');
+      message(`${summary}; whole mission ${timing.mission_ms.toFixed(0)} ms`, 'ok');
     } catch (e) {
       message(`pop-up refused: ${e.message}`, 'error');
     } finally {
