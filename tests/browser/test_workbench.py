@@ -159,7 +159,7 @@ def test_paper_mission(browser):
         assert "compute_s" in page.page.inner_text("#message")
         print(f"\npaper mission: ready {page.ready_s * 1e3:.0f} ms after navigation; pop-up answered "
               f"{timings['answer_ms']:.0f} ms, redrawn {timings['redraw_ms']:.0f} ms after the click "
-              f"(compute_s {timings['compute_s'] * 1e3:.1f} ms)")
+              f"(compute_s {timings['compute_s'] * 1e3:.1f} ms), whole mission {timings['mission_ms']:.0f} ms")
         page.shot("paper-popup.png")
 
         # A broken scenario dropped on the page: the loader's message, with field and line.
@@ -199,6 +199,7 @@ def test_large_scenario_timings(browser, tmp_path):
     try:
         page = Page(browser, server.url)
         ready_ms = page.page.evaluate("window.uavcoop.timings.ready_ms")
+        split = page.page.evaluate("JSON.stringify(window.uavcoop.timings.load)")
         assert page.page.evaluate("window.uavcoop.routes") == len(server.get("/api/view")["routes"])
         page.shot("large-t0.png")
         uav = server.get("/api/view")["routes"][0]["uav"]
@@ -207,7 +208,8 @@ def test_large_scenario_timings(browser, tmp_path):
         print(f"\n10 000 threats, 50 UAVs, 10 targets: server start (plan + simulation) {startup:.1f} s; "
               f"page interactive {page.ready_s * 1e3:.0f} ms after navigation (script: {ready_ms:.0f} ms); "
               f"pop-up answered {timings['answer_ms']:.0f} ms, redrawn {timings['redraw_ms']:.0f} ms after the click "
-              f"(replan compute_s {timings['compute_s'] * 1e3:.1f} ms)")
+              f"(replan compute_s {timings['compute_s'] * 1e3:.1f} ms), whole mission redrawn {timings['mission_ms']:.0f} ms "
+              f"after it; page load split {split}")
         page.check_clean()
         # Printed, not asserted tightly (a shared 2-core machine); a broken page would take minutes.
         assert page.ready_s < 30
