@@ -183,11 +183,10 @@
       b.strokeStyle = 'rgba(120, 150, 180, 0.35)';
       b.lineWidth = 0.6;
       b.beginPath();
-      for (const f of tri.triangles) {
-        for (let e = 0; e < 3; e++) {
-          const p = f[e], q = f[(e + 1) % 3];
-          b.moveTo(V[p][0], V[p][1]); b.lineTo(V[q][0], V[q][1]);
-        }
+      const E = edgesOf(tri);
+      for (let k = 0; k < E.length; k += 2) {
+        const p = E[k], q = E[k + 1];
+        b.moveTo(V[p][0], V[p][1]); b.lineTo(V[q][0], V[q][1]);
       }
       b.stroke();
     }
@@ -204,6 +203,21 @@
     b.strokeRect(ax, ay, bx - ax, by - ay);
     base.key = key;
     return c;
+  }
+
+  // Each Delaunay edge once (an interior edge borders two triangles), as vertex index pairs.
+  function edgesOf(tri) {
+    if (tri.edges) return tri.edges;
+    const n = tri.vertices.length, seen = new Set(), out = [];
+    for (const f of tri.triangles) {
+      for (let e = 0; e < 3; e++) {
+        const p = Math.min(f[e], f[(e + 1) % 3]), q = Math.max(f[e], f[(e + 1) % 3]);
+        const key = p * n + q;
+        if (!seen.has(key)) { seen.add(key); out.push(p, q); }
+      }
+    }
+    tri.edges = out;
+    return out;
   }
 
   function color(target) { return PALETTE[target % PALETTE.length]; }
