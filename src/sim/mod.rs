@@ -513,6 +513,16 @@ pub fn simulate_with_progress(
     Sim::from_plan(std::sync::Arc::new(scenario.clone()), opts, initial, draws).run(progress)
 }
 
+/// [`simulate`] from a t = 0 plan already made: `initial` must be the t = 0 plan of this
+/// scenario with `opts.solver` and `opts.policy` (as [`simulate`] makes it), or of one that
+/// differs from it only in its pop-ups (the t = 0 plan does not see them), with
+/// `initial.scenario` set to `scenario`. The result is the one [`simulate`] gives, without
+/// planning t = 0 again.
+pub fn simulate_planned(scenario: &Scenario, initial: MissionPlan, opts: &SimOptions) -> Result<SimResult, SimError> {
+    let draws = scenario.attrition.map(|a| attrition::Draws::new(&a, a.seed, scenario.uavs.len()));
+    Sim::from_plan(std::sync::Arc::new(scenario.clone()), opts, initial, draws).run(&mut |_| {})
+}
+
 #[derive(Clone)]
 struct Sim {
     /// Shared with the copies of a state.
