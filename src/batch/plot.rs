@@ -66,12 +66,15 @@ fn success(scenario: &str, spec: &BatchSpec, rows: &[SummaryRow], swept: Option<
         &x_name,
         "P(every target destroyed)",
     );
-    let y = |p: f64| t + (1.0 - p) * ph;
+    // y from a round value below the lowest interval (tenths) up to 1.
+    let lowest = rows.iter().map(|r| r.success_lo).fold(1.0, f64::min);
+    let y_lo = ((lowest * 10.0).floor() / 10.0).min(0.9);
+    let y = |p: f64| t + (1.0 - p) / (1.0 - y_lo) * ph;
     let mut grid = PathData::new();
-    for k in 0..=10 {
-        let v = k as f64 / 10.0;
+    let ticks = nice_ticks(y_lo, 1.0, 8.0);
+    for &v in &ticks.values {
         grid.segment((l, y(v)), (l + pw, y(v)));
-        svg.text((l - 8.0, y(v) + 4.0), &num(v, 1), "tick", "text-anchor=\"end\"");
+        svg.text((l - 8.0, y(v) + 4.0), &tick_label(v, ticks.step), "tick", "text-anchor=\"end\"");
     }
     // x positions: the swept values, or one slot per policy.
     let xs: Vec<f64> = match sweep {
