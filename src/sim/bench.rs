@@ -21,7 +21,9 @@ use crate::graph::GraphParams;
 use crate::plan::Planner;
 use crate::scenario::Threat;
 use crate::sim::live::{LiveGraph, ReplanStats};
+use crate::trajectory::corridor::LEGS_EVALUATED;
 use std::fmt;
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 /// Number of targets of the benchmark scenario.
@@ -50,6 +52,25 @@ pub struct EventTimes {
     pub figures: f64,
     /// The whole event, figures included.
     pub total: f64,
+    /// CPU time of the whole event, all threads (s; from `/proc/self/stat`, 10 ms resolution;
+    /// 0 where it cannot be read). Less noisy than wall time on a shared machine.
+    pub cpu: f64,
+    /// Dubins legs the corridor constructions computed for the event's trajectories.
+    pub legs: f64,
+}
+
+/// Clock ticks per second of `/proc/self/stat` (`USER_HZ`, 100 on Linux).
+const USER_HZ: f64 = 100.0;
+
+/// User plus system CPU time of this process, all threads (s), where `/proc` tells.
+pub fn process_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which is parenthesised and may hold spaces).
+    let rest = &s[s.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    Some((utime + stime) / USER_HZ)
 }
 
 /// Stage times of planning the same state from scratch (s).
@@ -128,6 +149,7 @@ impl fmt::Display for EventBenchReport {
         writeln!(f, "    = decided {:>6.2} ms        routes        {:>9.2} ms", ms(e.decided), ms(s.routes))?;
         writeln!(f, "    figures  {:>9.2} ms", ms(e.figures))?;
         writeln!(f, "    total    {:>9.2} ms        total         {:>9.2} ms", ms(e.total), ms(s.total))?;
+        writeln!(f, "    cpu      {:>9.2} ms (all threads)   {:.0} Dubins legs", ms(e.cpu), e.legs)?;
         writeln!(
             f,
             "  every UAV has its new trajectory after {:.1} ms ({:.1}x faster than from scratch); with the routes' report figures (quality, keep-out) {:.1} ms ({:.1}x)",
@@ -209,6 +231,8 @@ pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchR
     let mut runs: Vec<EventTimes> = Vec::with_capacity(BENCH_RUNS);
     let mut last = None;
     for &popup in &popups {
+        let cpu0 = process_cpu_seconds();
+        let legs0 = LEGS_EVALUATED.load(Ordering::Relaxed);
         let clock = Instant::now();
         planner.insert_threat(popup).map_err(crate::sim::SimError::from)?;
         let insert = clock.elapsed().as_secs_f64();
@@ -218,7 +242,19 @@ pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchR
         let d = live.replan(&planner.triangulation, &scenario, &agents, &targets, &keep);
         let total = clock.elapsed().as_secs_f64();
         let decided = total - d.figures_s;
-        runs.push(EventTimes { insert, update, searches: d.searches_s, trajectories: d.trajectories_s, decided, figures: d.figures_s, total });
+        let cpu = cpu0.zip(process_cpu_seconds()).map_or(0.0, |(a, b)| b - a);
+        let legs = (LEGS_EVALUATED.load(Ordering::Relaxed) - legs0) as f64;
+        runs.push(EventTimes {
+            insert,
+            update,
+            searches: d.searches_s,
+            trajectories: d.trajectories_s,
+            decided,
+            figures: d.figures_s,
+            total,
+            cpu,
+            legs,
+        });
         last = Some(d);
     }
     let first_event = runs[0].total;
@@ -231,6 +267,8 @@ pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchR
         decided: m(|t| t.decided),
         figures: m(|t| t.figures),
         total: m(|t| t.total),
+        cpu: m(|t| t.cpu),
+        legs: m(|t| t.legs),
     };
     let live_d = last.expect("BENCH_RUNS > 0");
 

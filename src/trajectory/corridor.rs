@@ -317,6 +317,9 @@ pub const EXCESS_REL: f64 = 0.02;
 pub const EXCESS_ABS: f64 = 0.15;
 /// Heading offsets (rad) of a repaired stage's states around its pulled direction.
 const HEADING_OFFSETS: [f64; 7] = [0.0, 0.35, -0.35, 0.8, -0.8, 1.35, -1.35];
+/// Headings (the first of [`HEADING_OFFSETS`]) of a repaired stage's states away from the pulled
+/// crossing: the wide turns are tried at the crossing only.
+const OFF_CROSSING_HEADINGS: usize = 1;
 /// Window positions of a repaired stage's states besides the pulled crossing, as fractions of the
 /// way from the crossing towards each window end.
 const POINT_FRACTIONS: [f64; 2] = [0.3, 0.65];
@@ -329,7 +332,8 @@ const REFINE_EXCESS: f64 = 0.01;
 const REFINE_STEP: (f64, f64) = (0.08, 0.2);
 
 /// Dubins legs computed by corridor constructions since the process started (all threads): the
-/// unit of work the benchmarks report.
+/// unit of work the benchmarks report. A leg asked for again within one construction is not
+/// computed again ([`memo`]) and not counted again.
 pub static LEGS_EVALUATED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
 /// A cost: keep-out length first, then length (m), compared lexicographically.
@@ -384,6 +388,8 @@ struct Builder<'a> {
     target: Vec2,
     r_min: f64,
     airspace: &'a dyn Airspace,
+    /// The legs evaluated so far ([`memo`]).
+    memo: std::cell::RefCell<memo::Memo>,
 }
 
 impl Builder<'_> {
@@ -409,18 +415,49 @@ impl Builder<'_> {
         base: Cost,
         bound: Cost,
     ) -> Option<Leg> {
-        LEGS_EVALUATED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let seg = match b {
-            End::Pose(p) => dubins_shortest(a, p, self.r_min),
-            End::Target => dubins_to_point(a, self.target, self.r_min),
+        let key = memo::key(a, b, &skipped);
+        let mut memo = self.memo.borrow_mut();
+        let memo = &mut *memo;
+        let entry = match memo.entries.get(&key) {
+            Some(e) => *e,
+            None => {
+                LEGS_EVALUATED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let seg = match b {
+                    End::Pose(p) => dubins_shortest(a, p, self.r_min),
+                    End::Target => dubins_to_point(a, self.target, self.r_min),
+                };
+                let e = memo::Entry { seg, tested: None };
+                memo.entries.insert(key, e);
+                e
+            }
         };
+        let seg = entry.seg;
         if !(Cost { keep_out: base.keep_out, length: base.length + seg.length() }).less(bound) {
             return None;
         }
-        let mut out = crossings;
-        if let Some(o) = out.as_deref_mut() {
+        let tested = match entry.tested {
+            Some(t) => t,
+            None => {
+                let t = self.test(&seg, skipped, &mut memo.crossings);
+                if let Some(e) = memo.entries.get_mut(&key) {
+                    e.tested = Some(t);
+                }
+                t
+            }
+        };
+        let (cost, at, n) = tested?;
+        if let Some(o) = crossings {
             o.clear();
+            o.extend_from_slice(&memo.crossings[at..at + n]);
         }
+        Some(Leg { seg, cost })
+    }
+
+    /// The crossing and keep-out tests of a leg's segment: `None` if it misses a window of
+    /// `skipped`; else its cost and the run of `crossings` where it appended the arc lengths of
+    /// its crossings (start, count).
+    fn test(&self, seg: &Segment, skipped: std::ops::Range<usize>, crossings: &mut Vec<f64>) -> Option<(Cost, usize, usize)> {
+        let at = crossings.len();
         let pieces = seg.pieces();
         // Each piece's end and box, once: the crossing tests and the keep-out test share them.
         let mut ends = [Vec2::default(); super::MAX_SEGMENT_PIECES];
@@ -430,19 +467,18 @@ impl Builder<'_> {
             boxes[i] = piece_box(p);
         }
         let (ends, boxes) = (&ends[..pieces.len()], &boxes[..pieces.len()]);
-        if !skipped.is_empty() {
-            let mut at = (0usize, 0.0f64);
-            for w in skipped {
-                let s = first_window_crossing(pieces, ends, boxes, at, self.window(w))?;
-                at = s;
-                if let Some(o) = out.as_deref_mut() {
-                    let offset: f64 = pieces[..s.0].iter().map(|p| p.length).sum();
-                    o.push(offset + s.1);
-                }
-            }
+        let mut from = (0usize, 0.0f64);
+        for w in skipped {
+            let Some(s) = first_window_crossing(pieces, ends, boxes, from, self.window(w)) else {
+                crossings.truncate(at);
+                return None;
+            };
+            from = s;
+            let offset: f64 = pieces[..s.0].iter().map(|p| p.length).sum();
+            crossings.push(offset + s.1);
         }
         let cost = Cost { keep_out: self.airspace.keep_out_length_boxed(pieces, boxes), length: seg.length() };
-        Some(Leg { seg, cost })
+        Some((cost, at, crossings.len() - at))
     }
 }
 
@@ -564,7 +600,7 @@ impl Nominal {
 pub fn fillet_chain(start: Pose, portals: &[Portal], target: Vec2, r_min: f64) -> Option<Trajectory> {
     let pulled = pull(start.position, portals, target);
     let nominal = Nominal::new(&pulled, portals);
-    let b = Builder { start, portals, target, r_min, airspace: &OpenAirspace };
+    let b = Builder { start, portals, target, r_min, airspace: &OpenAirspace, memo: Default::default() };
     let mut t = Trajectory::empty(start);
     let mut a = start;
     let mut lo = 0;
@@ -588,7 +624,7 @@ pub fn fillet_chain(start: Pose, portals: &[Portal], target: Vec2, r_min: f64) -
 /// wherever it can (see the module docs).
 pub fn corridor_route(start: Pose, portals: &[Portal], target: Vec2, r_min: f64, airspace: &dyn Airspace) -> CorridorRoute {
     let pulled = pull(start.position, portals, target);
-    let b = Builder { start, portals, target, r_min, airspace };
+    let b = Builder { start, portals, target, r_min, airspace, memo: Default::default() };
     let k = portals.len();
     if k == 0 && start.position == target {
         return CorridorRoute { trajectory: Trajectory::empty(start), waypoints: Vec::new(), pulled_length: 0.0, repaired_stages: 0 };
@@ -646,7 +682,8 @@ pub fn corridor_route(start: Pose, portals: &[Portal], target: Vec2, r_min: f64,
                 }
                 ts.truncate(3);
                 for &t in &ts {
-                    for (j, &dh) in HEADING_OFFSETS.iter().enumerate() {
+                    let headings = if t == t0 { HEADING_OFFSETS.len() } else { OFF_CROSSING_HEADINGS };
+                    for (j, &dh) in HEADING_OFFSETS.iter().enumerate().take(headings) {
                         if t == t0 && j == 0 {
                             continue;
                         }
@@ -672,36 +709,46 @@ pub fn corridor_route(start: Pose, portals: &[Portal], target: Vec2, r_min: f64,
     }
     best.push(vec![(Cost::INF, usize::MAX, usize::MAX)]);
     let first_window = |node: usize| if node == 0 { 0 } else { stage_windows[node - 1] + 1 };
+    let mut order: Vec<(f64, usize)> = Vec::new();
+    let mut from_poses: Vec<Pose> = Vec::new();
     for from in 0..=n_st {
         let n_from = best[from].len();
+        from_poses.clear();
+        from_poses.extend((0..n_from).map(|a| if from == 0 { start } else { pose_of(from - 1, a) }));
         // Successors: the next stage, and up to MAX_SKIP more while the skipped ones are hot
         // (nominal-to-nominal legs between consecutive corners are always included).
         let mut to = from + 1;
         let mut skipped_hot = 0;
         loop {
             let to_window = if to <= n_st { Some(stage_windows[to - 1]) } else { None };
-            for a in 0..n_from {
-                let (c0, _, _) = best[from][a];
-                if c0.keep_out.is_infinite() {
-                    continue;
-                }
-                let pa = if from == 0 { start } else { pose_of(from - 1, a) };
-                let n_to = if to <= n_st { states[to - 1].len() } else { 1 };
-                for bj in 0..n_to {
-                    let (bend, range) = match to_window {
-                        Some(w) => (End::Pose(pose_of(to - 1, bj)), first_window(from)..w),
-                        None => (End::Target, first_window(from)..k),
-                    };
-                    // The chord bounds the leg from below: most candidates end here, before any
-                    // Dubins path is computed.
-                    let chord = match bend {
-                        End::Pose(p) => p.position.dist(pa.position),
-                        End::Target => target.dist(pa.position),
-                    };
-                    if !(Cost { keep_out: c0.keep_out, length: c0.length + chord }).less(best[to][bj].0) {
+            let n_to = if to <= n_st { states[to - 1].len() } else { 1 };
+            for bj in 0..n_to {
+                let (bend, range) = match to_window {
+                    Some(w) => (End::Pose(pose_of(to - 1, bj)), first_window(from)..w),
+                    None => (End::Target, first_window(from)..k),
+                };
+                let to_pos = match bend {
+                    End::Pose(p) => p.position,
+                    End::Target => target,
+                };
+                // The chord bounds the leg from below. Candidates are tried in order of that
+                // bound (cost so far plus chord; ties by state): the best is usually among the
+                // first, and the bound then ends most others before any Dubins path is computed.
+                order.clear();
+                order.extend(
+                    (0..n_from)
+                        .filter(|&a| !best[from][a].0.keep_out.is_infinite())
+                        .map(|a| (best[from][a].0.length + to_pos.dist(from_poses[a].position), a)),
+                );
+                order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+                for &(bound, a) in &order {
+                    let c0 = best[from][a].0;
+                    if !(Cost { keep_out: c0.keep_out, length: bound }).less(best[to][bj].0) {
                         continue;
                     }
-                    let Some(leg) = b.leg_within(pa, bend, range, None, c0, best[to][bj].0) else { continue };
+                    let Some(leg) = b.leg_within(from_poses[a], bend, range.clone(), None, c0, best[to][bj].0) else {
+                        continue;
+                    };
                     let c = c0.add(leg.cost);
                     if c.less(best[to][bj].0) {
                         best[to][bj] = (c, from, a);
@@ -895,5 +942,6 @@ fn sub_segment(seg: &Segment, from: Pose, s0: f64, s1: f64) -> Segment {
     out
 }
 
+mod memo;
 #[cfg(test)]
 mod tests;

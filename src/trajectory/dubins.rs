@@ -78,11 +78,12 @@ fn senses(word: DubinsWord) -> (f64, f64) {
     }
 }
 
-/// CSC words: first arc of sense `s1`, line, last arc of sense `s2`.
-fn csc(a: Pose, b: Pose, r: f64, word: DubinsWord) -> Option<Plan> {
+/// CSC words: first arc of sense `s1`, line, last arc of sense `s2`; `la`, `lb` the left normals
+/// of `a` and `b` ([`left`]).
+fn csc(a: Pose, b: Pose, la: Vec2, lb: Vec2, r: f64, word: DubinsWord) -> Option<Plan> {
     let (s1, s2) = senses(word);
-    let c1 = a.position + left(a.heading) * (s1 * r);
-    let c2 = b.position + left(b.heading) * (s2 * r);
+    let c1 = a.position + la * (s1 * r);
+    let c2 = b.position + lb * (s2 * r);
     let v = c2 - c1;
     let d = v.norm();
     let (l, psi_s) = if s1 == s2 {
@@ -106,10 +107,11 @@ fn csc(a: Pose, b: Pose, r: f64, word: DubinsWord) -> Option<Plan> {
 }
 
 /// CCC words: outer arcs of sense `s`, the middle one of sense `-s`; both middle circles tried.
-fn ccc(a: Pose, b: Pose, r: f64, word: DubinsWord) -> Option<Plan> {
+/// `la`, `lb` as for [`csc`].
+fn ccc(a: Pose, b: Pose, la: Vec2, lb: Vec2, r: f64, word: DubinsWord) -> Option<Plan> {
     let (s, _) = senses(word);
-    let c1 = a.position + left(a.heading) * (s * r);
-    let c2 = b.position + left(b.heading) * (s * r);
+    let c1 = a.position + la * (s * r);
+    let c2 = b.position + lb * (s * r);
     let v = c2 - c1;
     let d = v.norm();
     if d <= CENTER_TOLERANCE || d > 4.0 * r {
@@ -135,11 +137,12 @@ fn ccc(a: Pose, b: Pose, r: f64, word: DubinsWord) -> Option<Plan> {
     best
 }
 
-fn pose_plan(a: Pose, b: Pose, r: f64, word: DubinsWord) -> Option<Plan> {
+/// The plan of one word; `la`, `lb` the left normals of `a` and `b`, computed once for all words.
+fn pose_plan(a: Pose, b: Pose, la: Vec2, lb: Vec2, r: f64, word: DubinsWord) -> Option<Plan> {
     use DubinsWord::*;
     match word {
-        Lsl | Rsr | Lsr | Rsl => csc(a, b, r, word),
-        Rlr | Lrl => ccc(a, b, r, word),
+        Lsl | Rsr | Lsr | Rsl => csc(a, b, la, lb, r, word),
+        Rlr | Lrl => ccc(a, b, la, lb, r, word),
         Ls | Rs | Lr | Rl => None,
     }
 }
@@ -147,7 +150,7 @@ fn pose_plan(a: Pose, b: Pose, r: f64, word: DubinsWord) -> Option<Plan> {
 /// The Dubins path of one word from `a` to `b` at turn radius `r_min` (m), if that word exists.
 /// Words to a point (`LS`, …) give `None` here; see [`dubins_to_point_word`].
 pub fn dubins_path(a: Pose, b: Pose, r_min: f64, word: DubinsWord) -> Option<Segment> {
-    pose_plan(a, b, r_min, word).map(|p| p.build(a))
+    pose_plan(a, b, left(a.heading), left(b.heading), r_min, word).map(|p| p.build(a))
 }
 
 /// The shortest curvature-bounded path from pose `a` to pose `b` (turn radius `r_min`, m): the
@@ -155,8 +158,9 @@ pub fn dubins_path(a: Pose, b: Pose, r_min: f64, word: DubinsWord) -> Option<Seg
 /// [`Segment::construction`] is `Dubins(word)`, [`Segment::length`] the length (m).
 pub fn dubins_shortest(a: Pose, b: Pose, r_min: f64) -> Segment {
     let mut best: Option<Plan> = None;
+    let (la, lb) = (left(a.heading), left(b.heading));
     for word in DubinsWord::TO_POSE {
-        if let Some(p) = pose_plan(a, b, r_min, word) {
+        if let Some(p) = pose_plan(a, b, la, lb, r_min, word) {
             if best.is_none_or(|q| p.length() < q.length()) {
                 best = Some(p);
             }
@@ -166,10 +170,10 @@ pub fn dubins_shortest(a: Pose, b: Pose, r_min: f64) -> Segment {
     best.unwrap_or(Plan { word: DubinsWord::Lsl, parts: [(0.0, 0.0); 3], n: 0 }).build(a)
 }
 
-/// CS to a point: a turn of sense `s`, then the tangent line to `b`.
-fn cs_point(a: Pose, b: Vec2, r: f64, word: DubinsWord) -> Option<Plan> {
+/// CS to a point: a turn of sense `s`, then the tangent line to `b`; `la` the left normal of `a`.
+fn cs_point(a: Pose, la: Vec2, b: Vec2, r: f64, word: DubinsWord) -> Option<Plan> {
     let (s, _) = senses(word);
-    let c = a.position + left(a.heading) * (s * r);
+    let c = a.position + la * (s * r);
     let w = b - c;
     let d = w.norm();
     let l2 = d * d - r * r;
@@ -187,10 +191,10 @@ fn cs_point(a: Pose, b: Vec2, r: f64, word: DubinsWord) -> Option<Plan> {
 }
 
 /// CC to a point: a turn of sense `s`, then a turn of sense `-s` on a circle through `b`; both
-/// such circles tried.
-fn cc_point(a: Pose, b: Vec2, r: f64, word: DubinsWord) -> Option<Plan> {
+/// such circles tried; `la` as for [`cs_point`].
+fn cc_point(a: Pose, la: Vec2, b: Vec2, r: f64, word: DubinsWord) -> Option<Plan> {
     let (s, _) = senses(word);
-    let c1 = a.position + left(a.heading) * (s * r);
+    let c1 = a.position + la * (s * r);
     // Centre c2 of the second circle: |c2 − c1| = 2r and |c2 − b| = r.
     let u = b - c1;
     let e = u.norm();
@@ -220,11 +224,11 @@ fn cc_point(a: Pose, b: Vec2, r: f64, word: DubinsWord) -> Option<Plan> {
     best
 }
 
-fn point_plan(a: Pose, b: Vec2, r: f64, word: DubinsWord) -> Option<Plan> {
+fn point_plan(a: Pose, la: Vec2, b: Vec2, r: f64, word: DubinsWord) -> Option<Plan> {
     use DubinsWord::*;
     match word {
-        Ls | Rs => cs_point(a, b, r, word),
-        Lr | Rl => cc_point(a, b, r, word),
+        Ls | Rs => cs_point(a, la, b, r, word),
+        Lr | Rl => cc_point(a, la, b, r, word),
         _ => None,
     }
 }
@@ -232,7 +236,7 @@ fn point_plan(a: Pose, b: Vec2, r: f64, word: DubinsWord) -> Option<Plan> {
 /// The path of one free-heading word (`LS`, `RS`, `LR`, `RL`) from `a` to the point `b`, if it
 /// exists; `None` for the pose words.
 pub fn dubins_to_point_word(a: Pose, b: Vec2, r_min: f64, word: DubinsWord) -> Option<Segment> {
-    point_plan(a, b, r_min, word).map(|p| p.build(a))
+    point_plan(a, left(a.heading), b, r_min, word).map(|p| p.build(a))
 }
 
 /// The shortest curvature-bounded path (turn radius `r_min`, m) from pose `a` to the point `b`
@@ -241,8 +245,9 @@ pub fn dubins_to_point_word(a: Pose, b: Vec2, r_min: f64, word: DubinsWord) -> O
 /// touch only at `a`).
 pub fn dubins_to_point(a: Pose, b: Vec2, r_min: f64) -> Segment {
     let mut best: Option<Plan> = None;
+    let la = left(a.heading);
     for word in DubinsWord::TO_POINT {
-        if let Some(p) = point_plan(a, b, r_min, word) {
+        if let Some(p) = point_plan(a, la, b, r_min, word) {
             if best.is_none_or(|q| p.length() < q.length()) {
                 best = Some(p);
             }
