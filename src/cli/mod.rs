@@ -1,6 +1,7 @@
 //! Command-line interface: raw flags → validated settings → library calls → files.
 
 mod bench;
+mod bench_output;
 mod quality;
 mod ground;
 mod progress;
@@ -196,6 +197,20 @@ enum BenchCommand {
     /// ground-station formats.
     Export {
         #[arg(long, default_value_t = 10_000)]
+        threats: usize,
+        #[arg(long, default_value_t = 50)]
+        uavs: usize,
+        #[arg(long, default_value_t = 10)]
+        targets: usize,
+        #[arg(long, default_value_t = 3)]
+        runs: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// The whole `plan` command on a generated mission: planning against rendering and
+    /// writing plan.json and the figures (pattern table off).
+    Output {
+        #[arg(long, default_value_t = 20_000)]
         threats: usize,
         #[arg(long, default_value_t = 50)]
         uavs: usize,
@@ -475,6 +490,9 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             }
             BenchCommand::Export { threats, uavs, targets, runs, seed } => {
                 ground::bench(threats, uavs, targets, runs, seed).map_err(Failure::Internal)
+            }
+            BenchCommand::Output { threats, uavs, targets, runs, seed } => {
+                bench_output::output(threats, uavs, targets, runs, seed).map_err(Failure::Internal)
             }
             BenchCommand::Assign { threats, seed, pattern_budget } => {
                 let sizes = [

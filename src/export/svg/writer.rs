@@ -8,8 +8,20 @@ use std::fmt::Write;
 pub const COORD_DECIMALS: usize = 1;
 
 /// Append `x` with `decimals` decimals, trailing zeros and a negative zero removed.
+///
+/// The bytes are those of `format!("{:.*}", decimals, x)` trimmed so; most numbers take a fast
+/// integer path ([`push_num_fast`]) that provably rounds as the formatter does, the rest (near a
+/// rounding tie, huge, or more than [`FAST_DECIMALS_MAX`] decimals) go through the formatter.
 pub fn push_num(out: &mut String, x: f64, decimals: usize) {
     let x = if x.is_finite() { x } else { 0.0 };
+    if push_num_fast(out, x, decimals) {
+        return;
+    }
+    push_num_fmt(out, x, decimals);
+}
+
+/// [`push_num`] through the standard formatter: the reference.
+fn push_num_fmt(out: &mut String, x: f64, decimals: usize) {
     let start = out.len();
     let _ = write!(out, "{:.*}", decimals, x);
     if out[start..].contains('.') {
@@ -24,6 +36,74 @@ pub fn push_num(out: &mut String, x: f64, decimals: usize) {
         out.truncate(start);
         out.push('0');
     }
+}
+
+/// Most decimals of the fast path (10^this times a coordinate stays far inside 2^52).
+pub const FAST_DECIMALS_MAX: usize = 6;
+/// Largest scaled magnitude `|x| 10^decimals` of the fast path (below 2^52, so every integer
+/// near it is exact and its rounding error bound below holds).
+const FAST_SCALED_MAX: f64 = 4.0e15;
+
+/// [`push_num`] by integers, when that is provably the formatter's answer; `false` (nothing
+/// written) otherwise. The formatter rounds the exact value `X = x 10^d` to the nearest integer
+/// `n` (then prints `n` with `d` decimals). `y = fl(x 10^d)` (`10^d` exact for `d <= 22`) is
+/// within `|y| 2^-53` of `X`, so if `|y - round(y)| <= 0.5 - |y| 2^-51` then
+/// `|X - round(y)| < 0.5`: `n = round(y)`, with no tie to decide.
+fn push_num_fast(out: &mut String, x: f64, decimals: usize) -> bool {
+    if decimals > FAST_DECIMALS_MAX {
+        return false;
+    }
+    let scale = 10f64.powi(decimals as i32);
+    let y = x * scale;
+    if !(y.abs() < FAST_SCALED_MAX) {
+        return false;
+    }
+    let r = y.round();
+    if (y - r).abs() > 0.5 - y.abs() * f64::EPSILON * 2.0 - f64::MIN_POSITIVE {
+        return false;
+    }
+    let n = r as i64;
+    if n == 0 {
+        out.push('0');
+        return true;
+    }
+    if n < 0 {
+        out.push('-');
+    }
+    let m = n.unsigned_abs();
+    let p = 10u64.pow(decimals as u32);
+    let (int, mut frac) = (m / p, m % p);
+    push_u64(out, int);
+    if frac != 0 {
+        let mut width = decimals;
+        while frac % 10 == 0 {
+            frac /= 10;
+            width -= 1;
+        }
+        out.push('.');
+        let mut digits = [b'0'; FAST_DECIMALS_MAX];
+        for d in digits[..width].iter_mut().rev() {
+            *d = b'0' + (frac % 10) as u8;
+            frac /= 10;
+        }
+        out.push_str(std::str::from_utf8(&digits[..width]).unwrap_or_default());
+    }
+    true
+}
+
+/// Append the decimal digits of `v`.
+fn push_u64(out: &mut String, mut v: u64) {
+    let mut buf = [0u8; 20];
+    let mut i = buf.len();
+    loop {
+        i -= 1;
+        buf[i] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    out.push_str(std::str::from_utf8(&buf[i..]).unwrap_or_default());
 }
 
 /// `x` as [`push_num`] prints it.
@@ -441,6 +521,22 @@ pub fn well_formed(doc: &str) -> Result<usize, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 20_000, rng_seed: proptest::test_runner::RngSeed::Fixed(9), ..Default::default() })]
+        /// The fast path writes the formatter's bytes: random magnitudes, and values at and next
+        /// to rounding ties of every decimal count.
+        #[test]
+        fn fast_numbers_equal_the_formatter(m in -1.0e7f64..1.0e7, k in -6i32..6, d in 0usize..9, tie in 0i64..2_000_000, nudge in -3i64..=3) {
+            let cases = [m, m * 10f64.powi(k), (tie as f64 + 0.5) / 10f64.powi(d as i32), f64::from_bits(((tie as f64 + 0.5) / 10f64.powi(d as i32)).to_bits().wrapping_add_signed(nudge))];
+            for x in cases {
+                let (mut fast, mut reference) = (String::new(), String::new());
+                push_num(&mut fast, x, d);
+                push_num_fmt(&mut reference, if x.is_finite() { x } else { 0.0 }, d);
+                proptest::prop_assert_eq!(&fast, &reference, "x = {:e}, {} decimals", x, d);
+            }
+        }
+    }
 
     #[test]
     fn numbers_are_short_and_have_no_negative_zero() {

@@ -1,0 +1,56 @@
+//! `bench output`: the whole `plan` command's work on a generated mission: planning against
+//! rendering plan.json and the figures and writing them, as wall and CPU time.
+
+use std::time::Instant;
+use uavcoop::assignment::Solver;
+use uavcoop::decide::plan_mission_with;
+use uavcoop::export::svg::FigureOptions;
+use uavcoop::sim::bench::process_cpu_seconds;
+
+/// Plan a generated mission of `threats` threats, `uavs` UAVs, `targets` targets (pattern table
+/// off, as `plan --pattern-budget 0`), render its files and write them to a temporary
+/// directory, `runs` times; print the median of each stage and the ratio of the whole to the
+/// planning (`timings.total`).
+pub fn output(threats: usize, uavs: usize, targets: usize, runs: usize, seed: u64) -> anyhow::Result<()> {
+    let s = super::bench::scenario(threats, uavs, targets, seed)?;
+    let dir = tempfile::tempdir()?;
+    let opts = super::plan_options(Solver::Exact, 0.0);
+    let figures = FigureOptions::default();
+    // (planning wall, its CPU, rendering wall, writing wall, the rest's CPU, bytes)
+    let mut rows: Vec<[f64; 6]> = Vec::new();
+    for _ in 0..runs.max(1) {
+        let cpu0 = process_cpu_seconds().unwrap_or(0.0);
+        let plan = plan_mission_with(&s, &opts)?;
+        let cpu1 = process_cpu_seconds().unwrap_or(0.0);
+        let clock = Instant::now();
+        let files = super::plan_files(&plan, &figures);
+        let render = clock.elapsed().as_secs_f64();
+        let clock = Instant::now();
+        uavcoop::export::write_all(dir.path(), &files)?;
+        let write = clock.elapsed().as_secs_f64();
+        let cpu2 = process_cpu_seconds().unwrap_or(0.0);
+        let bytes: usize = files.iter().map(|(_, b)| b.len()).sum();
+        rows.push([plan.timings.total, cpu1 - cpu0, render, write, cpu2 - cpu1, bytes as f64]);
+    }
+    let med = |k: usize| {
+        let mut v: Vec<f64> = rows.iter().map(|r| r[k]).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (plan, plan_cpu, render, write, out_cpu, bytes) = (med(0), med(1), med(2), med(3), med(4), med(5));
+    println!(
+        "output: {threats} threats, {uavs} UAVs, {targets} targets, {} threads, {} runs (median), {:.1} MB written",
+        rayon::current_num_threads(),
+        rows.len(),
+        bytes / 1e6
+    );
+    println!("  planning (timings.total) {:>9.1} ms   cpu {:>9.1} ms", 1e3 * plan, 1e3 * plan_cpu);
+    println!("  rendering files          {:>9.1} ms", 1e3 * render);
+    println!("  writing files            {:>9.1} ms   cpu (rendering + writing) {:>9.1} ms", 1e3 * write, 1e3 * out_cpu);
+    println!(
+        "  whole / planning: {:.2} (wall), {:.2} (cpu)",
+        (plan + render + write) / plan,
+        (plan_cpu + out_cpu) / plan_cpu.max(f64::MIN_POSITIVE)
+    );
+    Ok(())
+}
