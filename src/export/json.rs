@@ -162,9 +162,11 @@ pub fn scenario_notes(s: &Scenario) -> Vec<String> {
     notes
 }
 
-/// Serialise to pretty JSON bytes with a trailing newline.
+/// Serialise to pretty JSON bytes (those of `serde_json::to_vec_pretty`) with a trailing newline.
 pub fn to_bytes<T: Serialize>(doc: &T) -> Vec<u8> {
-    let mut v = serde_json::to_vec_pretty(doc).expect("documents serialise");
+    let mut v = Vec::new();
+    doc.serialize(&mut serde_json::Serializer::with_formatter(&mut v, super::pretty::Pretty::default()))
+        .expect("documents serialise");
     v.push(b'\n');
     v
 }

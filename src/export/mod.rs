@@ -10,6 +10,7 @@ pub mod densify;
 pub mod geojson;
 pub mod ground;
 pub mod json;
+mod pretty;
 pub mod qgc;
 pub mod sim;
 pub mod svg;
