@@ -2,6 +2,7 @@
 
 mod batch;
 mod bench;
+mod bench_output;
 mod quality;
 #[cfg(feature = "serve")]
 mod serve;
@@ -213,6 +214,20 @@ enum BenchCommand {
     /// ground-station formats.
     Export {
         #[arg(long, default_value_t = 10_000)]
+        threats: usize,
+        #[arg(long, default_value_t = 50)]
+        uavs: usize,
+        #[arg(long, default_value_t = 10)]
+        targets: usize,
+        #[arg(long, default_value_t = 3)]
+        runs: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// The whole `plan` command on a generated mission: planning against rendering and
+    /// writing plan.json and the figures (pattern table off).
+    Output {
+        #[arg(long, default_value_t = 20_000)]
         threats: usize,
         #[arg(long, default_value_t = 50)]
         uavs: usize,
@@ -510,6 +525,9 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             BenchCommand::Batch { runs, threats, uavs, kappa } => batch::bench(runs, threats, uavs, kappa).map_err(Failure::Internal),
             BenchCommand::Export { threats, uavs, targets, runs, seed } => {
                 ground::bench(threats, uavs, targets, runs, seed).map_err(Failure::Internal)
+            }
+            BenchCommand::Output { threats, uavs, targets, runs, seed } => {
+                bench_output::output(threats, uavs, targets, runs, seed).map_err(Failure::Internal)
             }
             BenchCommand::Assign { threats, seed, pattern_budget } => {
                 let sizes = [
