@@ -543,39 +543,22 @@ fn run(cli: &Cli) -> Result<(), Failure> {
 
 /// The files of a plan: plan.json and the plan's figures (paper Figs. 2, 3, 8, 9, 10).
 fn plan_files(plan: &MissionPlan, o: &FigureOptions) -> Vec<(String, Vec<u8>)> {
-    use rayon::prelude::*;
-    // The writers are independent: rendered in parallel, in a fixed order.
-    let names = ["plan.json", "fig2-triangulation.svg", "fig3-graph.svg", "fig8-scenario.svg", "fig9-objective.svg", "fig10-trajectories.svg"];
-    names
-        .par_iter()
-        .map(|&name| {
-            let bytes = match name {
-                "plan.json" => json::to_bytes(&json::PlanDoc::new(plan)),
-                "fig2-triangulation.svg" => svg::fig2_triangulation(plan, o).into_bytes(),
-                "fig3-graph.svg" => svg::fig3_graph(plan, o).into_bytes(),
-                "fig8-scenario.svg" => svg::fig8_scenario(plan, o).into_bytes(),
-                "fig9-objective.svg" => svg::fig9_objective(plan, o).into_bytes(),
-                _ => svg::fig10_trajectories(plan, o).into_bytes(),
-            };
-            (name.to_string(), bytes)
-        })
-        .collect()
+    // plan.json is written while the figures render (in parallel among themselves).
+    let (json, figures) = rayon::join(|| json::to_bytes(&json::PlanDoc::new(plan)), || svg::plan_figures(plan, o));
+    let mut files = vec![("plan.json".to_owned(), json)];
+    files.extend(figures.into_iter().map(|(n, svg)| (n.to_owned(), svg.into_bytes())));
+    files
 }
 
 /// The files of a simulation: sim.json, tracks.csv and the replanning figure (paper Fig. 11).
 fn sim_files(sim: &SimResult, o: &FigureOptions) -> Vec<(String, Vec<u8>)> {
-    use rayon::prelude::*;
-    ["sim.json", "tracks.csv", "fig11-replan.svg"]
-        .par_iter()
-        .map(|&name| {
-            let bytes = match name {
-                "sim.json" => export::sim::sim_json(sim),
-                "tracks.csv" => export::csv::tracks_csv(sim),
-                _ => svg::fig11_replan(sim, o).into_bytes(),
-            };
-            (name.to_string(), bytes)
-        })
-        .collect()
+    let ((json, csv), figures) = rayon::join(
+        || rayon::join(|| export::sim::sim_json(sim), || export::csv::tracks_csv(sim)),
+        || svg::sim_figures(sim, o),
+    );
+    let mut files = vec![("sim.json".to_owned(), json), ("tracks.csv".to_owned(), csv)];
+    files.extend(figures.into_iter().map(|(n, svg)| (n.to_owned(), svg.into_bytes())));
+    files
 }
 
 fn write(out: &Path, files: &[(String, Vec<u8>)]) -> Result<(), Failure> {
