@@ -29,11 +29,17 @@ pub struct TriangulationDoc {
 impl TriangulationDoc {
     /// From a triangulation and its graph's no-fly flags.
     pub fn new(tri: &Triangulation, graph: &Graph) -> Self {
+        Self::with_no_fly(tri, &graph.no_fly)
+    }
+
+    /// From a triangulation and the no-fly flags of its triangles (e.g. a simulation's final
+    /// state, which keeps the flags without a graph).
+    pub fn with_no_fly(tri: &Triangulation, no_fly: &[bool]) -> Self {
         TriangulationDoc {
             vertices: tri.vertices().into_iter().map(<[f64; 2]>::from).collect(),
             threat_vertex: (0..tri.num_vertices()).map(|i| tri.is_threat_vertex(i)).collect(),
             triangles: tri.triangles().collect(),
-            no_fly: graph.no_fly.clone(),
+            no_fly: no_fly.to_vec(),
             vertices_lat_lon: None,
         }
     }
@@ -160,6 +166,14 @@ pub fn scenario_notes(s: &Scenario) -> Vec<String> {
         ));
     }
     notes
+}
+
+/// plan.json's `notes`: how the scenario was understood, then the routes' notes
+/// ([`crate::decide::route_notes`]).
+pub fn plan_notes(p: &crate::decide::MissionPlan) -> Vec<String> {
+    let mut n = scenario_notes(&p.scenario);
+    n.extend(crate::decide::route_notes(&p.scenario, &p.decision.routes, None));
+    n
 }
 
 /// Serialise to pretty JSON bytes (those of `serde_json::to_vec_pretty`) with a trailing newline.
@@ -339,11 +353,7 @@ impl<'a> PlanDoc<'a> {
         let proj = p.scenario.origin.map(Projection::new);
         PlanDoc {
             scenario: &p.scenario,
-            notes: {
-                let mut n = scenario_notes(&p.scenario);
-                n.extend(crate::decide::route_notes(&p.scenario, &d.routes, None));
-                n
-            },
+            notes: plan_notes(p),
             triangulation: TriangulationDoc::new(tri, g).locate(proj.as_ref()),
             graph: GraphDoc::new(tri, g).locate(proj.as_ref()),
             costs: CostsDoc::new(&d.paths.costs),

@@ -192,16 +192,8 @@ pub fn view_json(m: &Mission) -> Vec<u8> {
         })
         .collect();
     let detected = sim.events.iter().any(|e| matches!(e.kind, EventKind::PopupDetected { .. }));
-    let final_triangulation = detected.then(|| {
-        let tri = &sim.final_planner.triangulation;
-        TriangulationDoc {
-            vertices: tri.vertices().into_iter().map(<[f64; 2]>::from).collect(),
-            threat_vertex: (0..tri.num_vertices()).map(|i| tri.is_threat_vertex(i)).collect(),
-            triangles: tri.triangles().collect(),
-            no_fly: sim.final_no_fly.clone(),
-            vertices_lat_lon: None,
-        }
-    });
+    let final_triangulation =
+        detected.then(|| TriangulationDoc::with_no_fly(&sim.final_planner.triangulation, &sim.final_no_fly));
     let sm = &sim.summary;
     let view = View {
         scenario: s,

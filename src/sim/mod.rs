@@ -509,8 +509,7 @@ pub fn simulate_with_progress(
     // The t = 0 plan, as `uavcoop plan` makes it (with the run's policy); the simulation's
     // planner starts from its state (a decision changes only the planner's timings).
     let initial = plan_mission_by(scenario, &PlanOptions { solver: opts.solver, ..PlanOptions::default() }, opts.policy)?;
-    let draws = scenario.attrition.map(|a| attrition::Draws::new(&a, a.seed, scenario.uavs.len()));
-    Sim::from_plan(std::sync::Arc::new(scenario.clone()), opts, initial, draws).run(progress)
+    run_planned(scenario, initial, opts, progress)
 }
 
 /// [`simulate`] from a t = 0 plan already made: `initial` must be the t = 0 plan of this
@@ -519,8 +518,18 @@ pub fn simulate_with_progress(
 /// `initial.scenario` set to `scenario`. The result is the one [`simulate`] gives, without
 /// planning t = 0 again.
 pub fn simulate_planned(scenario: &Scenario, initial: MissionPlan, opts: &SimOptions) -> Result<SimResult, SimError> {
+    run_planned(scenario, initial, opts, &mut |_| {})
+}
+
+/// The mission from its t = 0 plan, with the scenario's own attrition draws.
+fn run_planned(
+    scenario: &Scenario,
+    initial: MissionPlan,
+    opts: &SimOptions,
+    progress: &mut dyn FnMut(&SimProgress),
+) -> Result<SimResult, SimError> {
     let draws = scenario.attrition.map(|a| attrition::Draws::new(&a, a.seed, scenario.uavs.len()));
-    Sim::from_plan(std::sync::Arc::new(scenario.clone()), opts, initial, draws).run(&mut |_| {})
+    Sim::from_plan(std::sync::Arc::new(scenario.clone()), opts, initial, draws).run(progress)
 }
 
 #[derive(Clone)]

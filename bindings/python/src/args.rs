@@ -17,8 +17,8 @@ pub fn count(obj: &Bound<'_, PyAny>, name: &str, max: usize) -> PyResult<usize> 
     Ok(n as usize)
 }
 
-/// A `u64` (a seed).
-pub fn seed(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<u64> {
+/// A whole number in `0..=u64::MAX` (a seed, a limit).
+pub fn unsigned(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<u64> {
     let n = integer(obj, name)?;
     u64::try_from(n).map_err(|_| refuse(name, format!("{n} must be an integer from 0 to {}", u64::MAX)))
 }
@@ -99,7 +99,8 @@ fn cols(columns: &[usize]) -> String {
     columns.iter().map(usize::to_string).collect::<Vec<_>>().join(" or ")
 }
 
-fn type_name(obj: &Bound<'_, PyAny>) -> String {
+/// The Python type name of `obj`, for messages.
+pub fn type_name(obj: &Bound<'_, PyAny>) -> String {
     obj.get_type().name().map_or_else(|_| "an unknown type".to_owned(), |n| n.to_string())
 }
 

@@ -44,7 +44,7 @@ impl PyBatch {
     ) -> PyResult<Self> {
         let s = extract(scenario)?;
         let runs = args::count(runs, "runs", usize::MAX)? as u64;
-        let seed = seed.map_or(Ok(0), |x| args::seed(x, "seed"))?;
+        let seed = seed.map_or(Ok(0), |x| args::unsigned(x, "seed"))?;
         let policies = policies.unwrap_or_else(|| Policy::ALL.iter().map(|p| p.to_string()).collect());
         let sweeps = sweeps.unwrap_or_default();
         let parsed_policies = policies

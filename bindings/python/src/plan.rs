@@ -131,10 +131,7 @@ impl PyPlan {
     /// Notes on the plan a user must know about (as plan.json's `notes`).
     #[getter]
     fn notes(&self) -> Vec<String> {
-        let p = &*self.inner;
-        let mut n = json::scenario_notes(&p.scenario);
-        n.extend(uavcoop::decide::route_notes(&p.scenario, &p.decision.routes, None));
-        n
+        json::plan_notes(&self.inner)
     }
 
     /// plan.json as text: the bytes `uavcoop plan` writes for this scenario (apart from

@@ -59,7 +59,7 @@ impl PyScenario {
         if !d.is_instance_of::<PyDict>() {
             return Err(errors::input(format!(
                 "a scenario dict was expected, not {}",
-                d.get_type().name().map_or_else(|_| "?".to_owned(), |n| n.to_string())
+                args::type_name(d)
             )));
         }
         let mut de = pythonize::Depythonizer::from_object(d);
@@ -166,7 +166,7 @@ pub fn extract<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Arc<Scenario>> {
         "scenario",
         format!(
             "a uavcoop.Scenario was expected, not {}{hint}",
-            obj.get_type().name().map_or_else(|_| "?".to_owned(), |n| n.to_string())
+            args::type_name(obj)
         ),
     ))
 }
@@ -209,7 +209,7 @@ pub fn generate(
         targets: args::count(targets, "targets", MAX_ITEMS)?,
         threats: args::count(threats, "threats", MAX_ITEMS)?,
         popups: popups.map_or(Ok(0), |p| args::count(p, "popups", MAX_ITEMS))?,
-        seed: seed.map_or(Ok(0), |s| args::seed(s, "seed"))?,
+        seed: seed.map_or(Ok(0), |s| args::unsigned(s, "seed"))?,
         size,
         ..defaults
     };

@@ -29,7 +29,7 @@ pub fn simulate(
     let s = extract(scenario)?;
     let limit = |obj: Option<&Bound<'_, PyAny>>, name: &str, default: u64| match obj {
         None => Ok(default),
-        Some(o) => args::seed(o, name),
+        Some(o) => args::unsigned(o, name),
     };
     let opts = SimOptions {
         solver: solver_arg(solver)?,
