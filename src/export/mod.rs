@@ -21,6 +21,12 @@ use std::path::Path;
 
 /// Write `bytes` to `path` atomically: a temporary file beside it, flushed, then renamed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    staged(path, bytes)?.persist(path).map_err(|e| e.error)?;
+    Ok(())
+}
+
+/// `bytes` in a temporary file beside `path`, synced to the disk, not yet renamed into place.
+fn staged(path: &Path, bytes: &[u8]) -> std::io::Result<tempfile::NamedTempFile> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -34,20 +40,26 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644))?;
     }
     tmp.as_file().sync_all()?;
-    tmp.persist(path).map_err(|e| e.error)?;
-    Ok(())
+    Ok(tmp)
 }
 
 /// Write several files atomically each, only after all of them have been produced in memory.
 /// Creates `dir`, and the subdirectories that names like `qgc/U1.plan` need.
+///
+/// Every file is staged (written to its temporary file and synced) in parallel, so the disk
+/// syncs overlap; the renames follow only once all are staged, so a failure leaves none of the
+/// files new (the temporary files are removed).
 pub fn write_all(dir: &Path, files: &[(String, Vec<u8>)]) -> std::io::Result<()> {
+    use rayon::prelude::*;
     std::fs::create_dir_all(dir)?;
-    for (name, bytes) in files {
-        let path = dir.join(name);
-        if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent)?;
-        }
-        write_atomic(&path, bytes)?;
+    let paths: Vec<std::path::PathBuf> = files.iter().map(|(name, _)| dir.join(name)).collect();
+    for parent in paths.iter().filter_map(|p| p.parent()) {
+        std::fs::create_dir_all(parent)?;
+    }
+    let staged: Vec<tempfile::NamedTempFile> =
+        paths.par_iter().zip(files.par_iter()).map(|(path, (_, bytes))| staged(path, bytes)).collect::<Result<_, _>>()?;
+    for (tmp, path) in staged.into_iter().zip(&paths) {
+        tmp.persist(path).map_err(|e| e.error)?;
     }
     Ok(())
 }
