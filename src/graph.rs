@@ -108,6 +108,51 @@ pub struct Graph {
     adjacency: Vec<(u32, f64)>,
 }
 
+/// What identifies the field's values of a graph: the triangulation's size (it only grows, by
+/// insertions), the number of threats in the field, and the parameters that decide eligibility
+/// and no-fly flags.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct FieldKey {
+    vertices: usize,
+    edges: usize,
+    threats: usize,
+    safe_distance: u64,
+    no_fly_radius: u64,
+}
+
+impl FieldKey {
+    pub(crate) fn of(tri: &Triangulation, field: &ThreatField, params: &GraphParams) -> FieldKey {
+        FieldKey {
+            vertices: tri.num_vertices(),
+            edges: tri.num_edges(),
+            threats: field.threats().len(),
+            safe_distance: params.safe_distance.to_bits(),
+            no_fly_radius: params.no_fly_radius.to_bits(),
+        }
+    }
+}
+
+/// The threat-field values of a graph that do not depend on its starts and targets: `J` at the
+/// eligible midpoints and the no-fly flags (with their bounds) of the triangles. Kept by
+/// [`crate::plan::Planner`] between decisions, so that a decision without a new threat (a
+/// reassignment after a strike or a loss) does not evaluate the field again.
+#[derive(Clone, Debug)]
+pub struct FieldValues {
+    key: FieldKey,
+    midpoint_j: Vec<f64>,
+    no_fly: Vec<bool>,
+    centroid_bound: Vec<f64>,
+}
+
+impl FieldValues {
+    /// Whether these are the values of `tri`, `field` and `params`: the same sizes and
+    /// parameters. The triangulation and field only change by insertions, which change the
+    /// sizes; [`crate::plan::Planner::insert_threat`] drops its values as well.
+    pub fn fits(&self, tri: &Triangulation, field: &ThreatField, params: &GraphParams) -> bool {
+        self.key == FieldKey::of(tri, field, params)
+    }
+}
+
 impl Graph {
     /// Build the graph of SPEC §3 over `tri`, with threat costs from `field`.
     pub fn build(
@@ -128,6 +173,32 @@ impl Graph {
         starts: &[Vec2],
         targets: &[Vec2],
     ) -> (Graph, f64) {
+        Self::build_reusing(tri, field, params, starts, targets, None)
+    }
+
+    /// The field's values of this graph (midpoint costs, no-fly flags), which every graph of the
+    /// same triangulation, field and parameters shares whatever its starts and targets.
+    pub fn field_values(&self, tri: &Triangulation, field: &ThreatField, params: &GraphParams) -> FieldValues {
+        FieldValues {
+            key: FieldKey::of(tri, field, params),
+            midpoint_j: self.midpoint_j.clone(),
+            no_fly: self.no_fly.clone(),
+            centroid_bound: self.centroid_bound.clone(),
+        }
+    }
+
+    /// [`Graph::build_timed`], taking the field's values from `known` when they belong to this
+    /// triangulation, field and parameters ([`FieldValues::fits`]) instead of evaluating the
+    /// field again: the same graph, bit for bit (the values are those of the same evaluation).
+    pub fn build_reusing(
+        tri: &Triangulation,
+        field: &ThreatField,
+        params: &GraphParams,
+        starts: &[Vec2],
+        targets: &[Vec2],
+        known: Option<&FieldValues>,
+    ) -> (Graph, f64) {
+        let known = known.filter(|k| k.fits(tri, field, params));
         let mut field_s = 0.0;
         // Eligible midpoints.
         let n_edges = tri.num_edges();
@@ -148,25 +219,31 @@ impl Graph {
         let n_mid = positions.len();
 
         // Threat costs at midpoints and, for no-fly flags, at centroids.
-        let mut midpoint_j = vec![0.0; n_mid];
-        let clock = std::time::Instant::now();
-        field.costs(&positions, &mut midpoint_j);
-        field_s += clock.elapsed().as_secs_f64();
-        let j_max = midpoint_j.iter().copied().fold(0.0, f64::max);
         let n_tri = tri.num_triangles();
-        let (no_fly, centroid_bound) = if params.no_fly_radius > 0.0 {
-            let centroids: Vec<Vec2> = (0..n_tri).map(|t| tri.centroid(t)).collect();
-            // Only `J > threshold` matters here: a certified decision, exact (that of the direct
-            // sum), and much cheaper than the value to 1e-6.
-            let threshold = params.no_fly_threshold();
-            let mut decided = vec![Exceedance::default(); n_tri];
-            let clock = std::time::Instant::now();
-            field.exceedance_batch(&centroids, threshold, &mut decided);
-            field_s += clock.elapsed().as_secs_f64();
-            (decided.iter().map(|d| d.exceeds).collect(), decided.iter().map(|d| d.bound).collect())
-        } else {
-            (vec![false; n_tri], Vec::new())
+        let (midpoint_j, no_fly, centroid_bound) = match known {
+            Some(k) => (k.midpoint_j.clone(), k.no_fly.clone(), k.centroid_bound.clone()),
+            None => {
+                let mut midpoint_j = vec![0.0; n_mid];
+                let clock = std::time::Instant::now();
+                field.costs(&positions, &mut midpoint_j);
+                field_s += clock.elapsed().as_secs_f64();
+                let (no_fly, centroid_bound) = if params.no_fly_radius > 0.0 {
+                    let centroids: Vec<Vec2> = (0..n_tri).map(|t| tri.centroid(t)).collect();
+                    // Only `J > threshold` matters here: a certified decision, exact (that of the
+                    // direct sum), and much cheaper than the value to 1e-6.
+                    let threshold = params.no_fly_threshold();
+                    let mut decided = vec![Exceedance::default(); n_tri];
+                    let clock = std::time::Instant::now();
+                    field.exceedance_batch(&centroids, threshold, &mut decided);
+                    field_s += clock.elapsed().as_secs_f64();
+                    (decided.iter().map(|d| d.exceeds).collect(), decided.iter().map(|d| d.bound).collect())
+                } else {
+                    (vec![false; n_tri], Vec::new())
+                };
+                (midpoint_j, no_fly, centroid_bound)
+            }
         };
+        let j_max = midpoint_j.iter().copied().fold(0.0, f64::max);
 
         let mut mu_threat: Vec<f64> =
             midpoint_j.iter().map(|&j| if j_max > 0.0 { j / j_max } else { 0.0 }).collect();

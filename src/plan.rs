@@ -131,6 +131,37 @@ pub struct Planner {
     /// Whether [`Planner::decide`] fills the routes' report figures (quality, keep-out; true
     /// by default). They decide nothing: a batch of runs that reads only outcomes turns them off.
     pub measure: bool,
+    /// The field's values of the last graph built ([`Graph::build_reusing`]): the next decision
+    /// on the same triangulation and field reuses them. Shared by the copies of a planner.
+    field_values: Option<std::sync::Arc<crate::graph::FieldValues>>,
+    /// Whether [`Planner::paths`] keeps the shortest-path trees of its targets for the next
+    /// decision (false by default: a single plan has no next decision). The simulation turns it
+    /// on.
+    pub keep_trees: bool,
+    /// The kept trees ([`TargetTrees`]).
+    target_trees: Option<std::sync::Arc<TargetTrees>>,
+}
+
+/// Full shortest-path trees from target positions over the midpoints ([`search::tree`]), valid
+/// for one weighting of the graph: the same triangulation, field and parameters (so the same
+/// midpoints, arcs and threat terms) and the same `J_max` and `L_max`. Eq. 2 weights between
+/// midpoints then do not depend on the starts, and a start's optimal path to a target is its best
+/// arc into the target's tree ([`search::path_from_tree`]): the result of the early-stopping
+/// search, bit for bit.
+#[derive(Debug)]
+struct TargetTrees {
+    key: TreesKey,
+    trees: Vec<(Vec2, std::sync::Arc<search::Tree>)>,
+}
+
+/// What the weights between midpoints depend on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct TreesKey {
+    field: crate::graph::FieldKey,
+    j_max: u64,
+    l_max: u64,
+    alpha: u64,
+    beta: u64,
 }
 
 impl Planner {
@@ -143,7 +174,7 @@ impl Planner {
         let field = ThreatField::new(threats);
         let t_field = clock.elapsed().as_secs_f64();
         let timings = Timings { triangulation: t_tri, threat_field: t_field, total: t_tri + t_field, ..Timings::default() };
-        Ok(Planner { region, params, triangulation, field, timings, measure: true })
+        Ok(Planner { region, params, triangulation, field, timings, measure: true, field_values: None, keep_trees: false, target_trees: None })
     }
 
     /// The planner of a scenario's t = 0 state.
@@ -157,27 +188,85 @@ impl Planner {
         self.triangulation.insert_threat(threat.position)?;
         let t_tri = clock.elapsed().as_secs_f64();
         self.field.insert(threat);
+        self.field_values = None;
+        self.target_trees = None;
         self.timings.triangulation += t_tri;
         self.timings.threat_field += clock.elapsed().as_secs_f64() - t_tri;
         self.timings.total += clock.elapsed().as_secs_f64();
         Ok(())
     }
 
-    /// Build the graph for these starts and targets and find every pair's optimal path.
+    /// Build the graph for these starts and targets and find every pair's optimal path. The
+    /// field is evaluated once per triangulation and field state: a later call with no threat
+    /// inserted in between reuses the values (the same graph as building it afresh).
     ///
     /// Searches run from the smaller side (one Dijkstra per target when there are no more targets
     /// than UAVs, else one per UAV), in parallel; results do not depend on the thread count.
     pub fn paths(&mut self, starts: &[Vec2], targets: &[Vec2]) -> PathSet {
         let clock = Instant::now();
-        let (graph, field_s) = Graph::build_timed(&self.triangulation, &self.field, &self.params, starts, targets);
+        let (graph, field_s) = Graph::build_reusing(
+            &self.triangulation,
+            &self.field,
+            &self.params,
+            starts,
+            targets,
+            self.field_values.as_deref(),
+        );
+        if !self.field_values.as_deref().is_some_and(|v| v.fits(&self.triangulation, &self.field, &self.params)) {
+            self.field_values = Some(std::sync::Arc::new(graph.field_values(&self.triangulation, &self.field, &self.params)));
+        }
         self.timings.threat_field += field_s;
         self.timings.graph = clock.elapsed().as_secs_f64() - field_s;
 
         let clock = Instant::now();
-        let paths = all_pairs(&graph, starts.len(), targets.len());
+        let paths = if self.keep_trees && targets.len() <= starts.len() {
+            self.pairs_from_trees(&graph, starts.len(), targets)
+        } else {
+            all_pairs(&graph, starts.len(), targets.len())
+        };
         self.timings.paths = clock.elapsed().as_secs_f64();
         let costs = Costs::from_paths(starts.len(), targets.len(), &paths);
         PathSet { graph, paths, costs }
+    }
+}
+
+impl Planner {
+    /// [`all_pairs`] through the targets' kept trees ([`TargetTrees`]): a target's tree is
+    /// reused when the weighting is the one it was grown for, grown in full otherwise; the
+    /// paths are those [`all_pairs`] finds.
+    fn pairs_from_trees(&mut self, g: &Graph, n: usize, targets: &[Vec2]) -> Vec<Option<PairPath>> {
+        let w = self.params.weights;
+        let key = TreesKey {
+            field: crate::graph::FieldKey::of(&self.triangulation, &self.field, &self.params),
+            j_max: g.j_max.to_bits(),
+            l_max: g.l_max.to_bits(),
+            alpha: w.alpha.to_bits(),
+            beta: w.beta.to_bits(),
+        };
+        let kept = self.target_trees.as_deref().filter(|t| t.key == key);
+        let trees: Vec<std::sync::Arc<search::Tree>> = targets
+            .par_iter()
+            .enumerate()
+            .map_init(Workspace::default, |ws, (j, p)| {
+                match kept.and_then(|k| k.trees.iter().find(|(q, _)| q == p)) {
+                    Some((_, t)) => t.clone(),
+                    None => std::sync::Arc::new(search::tree(g, ws, g.target_node(j))),
+                }
+            })
+            .collect();
+        let m = targets.len();
+        let out = (0..n * m)
+            .into_par_iter()
+            .map(|k| {
+                let (i, j) = (k / m, k % m);
+                match search::path_from_tree(g, &trees[j], g.target_node(j), g.start_node(i)) {
+                    Outcome::Found(p) => Some(pair_path(g, &p.nodes, p.weight)),
+                    Outcome::Unreachable => None,
+                }
+            })
+            .collect();
+        self.target_trees = Some(std::sync::Arc::new(TargetTrees { key, trees: targets.iter().copied().zip(trees).collect() }));
+        out
     }
 }
 
@@ -230,4 +319,46 @@ pub fn plan_paths(s: &Scenario) -> Result<(Planner, PathSet, Timings), Triangula
     let mut timings = std::mem::take(&mut planner.timings);
     timings.total = clock.elapsed().as_secs_f64();
     Ok((planner, paths, timings))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::{GenerateParams, generate};
+
+    /// A planner that keeps its targets' trees (and its field values) gives the path sets of a
+    /// fresh planner, decision after decision, as the starts move and targets drop out; a
+    /// threat inserted in between invalidates both.
+    #[test]
+    fn kept_trees_and_field_values_give_the_paths_of_a_fresh_planner() {
+        let s = generate(&GenerateParams { uavs: 8, targets: 3, threats: 300, seed: 4, ..GenerateParams::default() }).unwrap();
+        let mut kept = Planner::for_scenario(&s).unwrap();
+        kept.keep_trees = true;
+        let mut starts: Vec<Vec2> = s.uavs.iter().map(|u| u.position).collect();
+        let mut targets: Vec<Vec2> = s.targets.iter().map(|t| t.position).collect();
+        for step in 0..6 {
+            if step == 3 {
+                let threat = Threat { position: Vec2::new(4100.0, 2900.0), strength: 1.0 };
+                kept.insert_threat(threat).unwrap();
+                assert!(kept.field_values.is_none() && kept.target_trees.is_none());
+            }
+            let mut fresh = kept.clone();
+            fresh.keep_trees = false;
+            fresh.field_values = None;
+            fresh.target_trees = None;
+            let (a, b) = (kept.paths(&starts, &targets), fresh.paths(&starts, &targets));
+            assert_eq!(a.paths, b.paths, "step {step}");
+            assert_eq!(a.costs, b.costs);
+            assert_eq!(a.graph.no_fly, b.graph.no_fly);
+            assert!(kept.target_trees.is_some() && kept.field_values.is_some());
+            // The UAVs fly a quarter of the way to the first target; one target falls.
+            for p in &mut starts {
+                *p = *p + (targets[0] - *p) * 0.25;
+            }
+            if step == 1 {
+                targets.pop();
+            }
+            starts.pop();
+        }
+    }
 }

@@ -125,7 +125,7 @@ impl Workspace {
 }
 
 /// Generic label-setting search; `h` is an admissible, consistent heuristic (0 for Dijkstra).
-/// Stops once every goal is settled.
+/// Stops once every goal is settled; with no goal at all, settles every node it reaches.
 fn run(g: &Graph, ws: &mut Workspace, source: u32, goals: &[u32], h: impl Fn(u32) -> f64) {
     ws.reset(g.num_nodes());
     let mut remaining = 0;
@@ -135,7 +135,7 @@ fn run(g: &Graph, ws: &mut Workspace, source: u32, goals: &[u32], h: impl Fn(u32
             remaining += 1;
         }
     }
-    if remaining == 0 {
+    if remaining == 0 && !goals.is_empty() {
         return;
     }
     ws.dist[source as usize] = 0.0;
@@ -179,6 +179,71 @@ fn run(g: &Graph, ws: &mut Workspace, source: u32, goals: &[u32], h: impl Fn(u32
 pub fn dijkstra(g: &Graph, ws: &mut Workspace, source: u32, goals: &[u32]) -> Vec<Outcome> {
     run(g, ws, source, goals, |_| 0.0);
     goals.iter().map(|&t| ws.path_to(t)).collect()
+}
+
+/// Marks, in a [`Tree`], a midpoint whose next node toward the source is the source itself.
+pub const TO_SOURCE: u32 = u32::MAX - 1;
+
+/// The shortest-path tree of a full Dijkstra from `source` over the midpoints (inner nodes
+/// midpoints only, as every search here): per midpoint node, its distance from the source and
+/// the next node toward it (a midpoint, [`TO_SOURCE`], or `u32::MAX` when unreachable).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tree {
+    /// Per midpoint: distance from the source (∞ if unreachable).
+    pub dist: Vec<f64>,
+    /// Per midpoint: the next node toward the source.
+    pub next: Vec<u32>,
+}
+
+/// A full Dijkstra from `source` (a start or a target node): its [`Tree`] over the midpoints.
+/// The distances and the next nodes are those of [`dijkstra`] from the same source for every
+/// midpoint that search settles (it is the same search, run to the end).
+pub fn tree(g: &Graph, ws: &mut Workspace, source: u32) -> Tree {
+    run(g, ws, source, &[], |_| 0.0);
+    let n = g.num_midpoints();
+    let next = ws.pred[..n].iter().map(|&p| if p == source { TO_SOURCE } else { p }).collect();
+    Tree { dist: ws.dist[..n].to_vec(), next }
+}
+
+/// The optimal path from node `leaf` (a start or target node of `g`) to the source of `tree`
+/// (a node of `g` at index `source`), as [`dijkstra`] from the source with `leaf` as a goal finds
+/// it: the first strictly best of the leaf's arcs in the order the search relaxes them (the
+/// direct arc from the source first, then the midpoints by distance and index). Nodes from the
+/// leaf to the source.
+pub fn path_from_tree(g: &Graph, tree: &Tree, source: u32, leaf: u32) -> Outcome {
+    let mut best: Option<(f64, u32)> = None;
+    let mut consider = |d: f64, via: u32| {
+        if best.is_none_or(|(b, _)| d < b) {
+            best = Some((d, via));
+        }
+    };
+    for &(m, w) in g.neighbours(leaf) {
+        if m == source {
+            consider(0.0 + w, source);
+        }
+    }
+    let mut mids: Vec<(f64, u32, f64)> = g
+        .neighbours(leaf)
+        .iter()
+        .filter(|&&(m, _)| g.is_midpoint(m) && tree.dist[m as usize].is_finite())
+        .map(|&(m, w)| (tree.dist[m as usize], m, w))
+        .collect();
+    mids.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    for (d, m, w) in mids {
+        consider(d + w, m);
+    }
+    let Some((weight, via)) = best else { return Outcome::Unreachable };
+    let mut nodes = vec![leaf];
+    let mut n = via;
+    while n != source {
+        nodes.push(n);
+        n = match tree.next[n as usize] {
+            TO_SOURCE => source,
+            next => next,
+        };
+    }
+    nodes.push(source);
+    Outcome::Found(Path { nodes, weight })
 }
 
 /// A* from `source` to `goal` with the heuristic `beta * |p - goal| / L_max` (admissible and
@@ -284,6 +349,29 @@ mod tests {
                             prop_assert!((pp.weight - want).abs() <= 1e-12 * want.max(1.0));
                         }
                     }
+                }
+            }
+        }
+
+        /// A target's full tree gives every start the path the early-stopping Dijkstra from
+        /// that target finds: the same nodes and the same weight, bit for bit.
+        #[test]
+        fn tree_paths_are_dijkstra_paths((threats, starts, targets, params) in instance()) {
+            let region = Region { min: Vec2::new(0.0, 0.0), max: Vec2::new(1000.0, 1000.0) };
+            let threats: Vec<Threat> = threats.into_iter().map(|position| Threat { position, strength: 1.0 }).collect();
+            let mut planner = Planner::new(region, params, &threats).unwrap();
+            let g = planner.paths(&starts, &targets).graph;
+            let mut ws = Workspace::default();
+            let goals: Vec<u32> = (0..starts.len()).map(|i| g.start_node(i)).collect();
+            for j in 0..targets.len() {
+                let t = tree(&g, &mut ws, g.target_node(j));
+                let found = dijkstra(&g, &mut ws, g.target_node(j), &goals);
+                for (i, o) in found.into_iter().enumerate() {
+                    let mut want = o;
+                    if let Outcome::Found(p) = &mut want {
+                        p.nodes.reverse();
+                    }
+                    prop_assert_eq!(path_from_tree(&g, &t, g.target_node(j), g.start_node(i)), want);
                 }
             }
         }

@@ -172,29 +172,34 @@ pub fn merge(args: &MergeArgs, quiet: bool) -> Result<(), Failure> {
 }
 
 /// `uavcoop bench batch`: runs per second of the paper mission and of a generated mission.
-pub fn bench(runs: u64, threats: usize, uavs: usize, kappa_paper: f64) -> anyhow::Result<()> {
+pub fn bench(runs: u64, threats: usize, uavs: usize, kappa_paper: f64, kappa_generated: f64) -> anyhow::Result<()> {
     let paper = load(None, true).map_err(|_| anyhow::anyhow!("the built-in paper mission loads"))?;
     let generated = super::bench::scenario(threats, uavs, 10, 1)?;
     for (name, s, runs, kappa) in [
         ("paper mission".to_owned(), paper, runs, kappa_paper),
-        (format!("generated: {threats} threats, {uavs} UAVs, 10 targets"), generated, (runs / 50).max(20), kappa_paper),
+        (format!("generated: {threats} threats, {uavs} UAVs, 10 targets"), generated, (runs / 50).max(20), kappa_generated),
     ] {
         let spec = BatchSpec { runs, seed: 1, policies: vec![Policy::Eq3], sweeps: vec![format!("kappa={kappa}").parse()?] };
         let clock = Instant::now();
         let batch = Batch::new(&s, spec)?;
         let prepared = clock.elapsed().as_secs_f64();
+        let cpu0 = uavcoop::sim::bench::process_cpu_seconds().unwrap_or(0.0);
         let clock = Instant::now();
         let records = batch.run_range(0..batch.len())?;
         let secs = clock.elapsed().as_secs_f64();
+        let cpu = uavcoop::sim::bench::process_cpu_seconds().unwrap_or(0.0) - cpu0;
         let rows = summarize(&records);
         let lost = rows.first().map_or(0.0, |r| r.mean_uavs_lost);
         let success = rows.first().map_or(0.0, |r| r.success);
+        let n = records.len() as f64;
         println!(
-            "{name}: {} runs in {secs:.2} s = {:.0} runs/s ({} threads); preparing (t = 0 plan + baseline mission) {prepared:.2} s; \
-             kappa = {kappa}: mean UAVs lost {lost:.2}, P(success) {success:.3}",
+            "{name}: {} runs in {secs:.2} s = {:.1} runs/s ({} threads; {:.0} ms of CPU per run); preparing (t = 0 plan + \
+             baseline mission) {prepared:.2} s; kappa = {kappa}: mean UAVs lost {lost:.2} of {}, P(success) {success:.3}",
             records.len(),
-            records.len() as f64 / secs.max(1e-9),
+            n / secs.max(1e-9),
             rayon::current_num_threads(),
+            1e3 * cpu / n.max(1.0),
+            s.uavs.len(),
         );
     }
     Ok(())

@@ -257,9 +257,15 @@ enum BenchCommand {
         threats: usize,
         #[arg(long, default_value_t = 50)]
         uavs: usize,
-        /// Hazard per unit of exposure (the README's paper-mission value).
+        /// Hazard per unit of exposure of the paper mission (the README's value).
         #[arg(long, default_value_t = 3e5)]
         kappa: f64,
+        /// Hazard per unit of exposure of the generated mission. The paper's value loses every
+        /// UAV there (a flight through its dense field collects about 2.6e-5 of exposure,
+        /// survived with probability exp(−3e5 · 2.6e-5) ≈ 0.04 %); 1e4 loses about a quarter,
+        /// as the paper's value does on its own mission (1.2 of 6).
+        #[arg(long, default_value_t = 1e4)]
+        kappa_generated: f64,
     },
 }
 
@@ -522,7 +528,9 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                 }
                 Ok(())
             }
-            BenchCommand::Batch { runs, threats, uavs, kappa } => batch::bench(runs, threats, uavs, kappa).map_err(Failure::Internal),
+            BenchCommand::Batch { runs, threats, uavs, kappa, kappa_generated } => {
+                batch::bench(runs, threats, uavs, kappa, kappa_generated).map_err(Failure::Internal)
+            }
             BenchCommand::Export { threats, uavs, targets, runs, seed } => {
                 ground::bench(threats, uavs, targets, runs, seed).map_err(Failure::Internal)
             }

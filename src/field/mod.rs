@@ -189,6 +189,9 @@ pub use tree::QueryStats;
 use kernel::Kernel;
 use tree::{Budget, GROUP, Tree};
 
+/// Most points [`ThreatField::costs_group`] takes at once.
+pub const GROUP_MAX: usize = GROUP;
+
 /// Relative error bound guaranteed by [`ThreatField`] (1e-6): SPEC §2.
 pub const FIELD_REL_TOL: f64 = 1e-6;
 
@@ -476,6 +479,21 @@ impl ThreatField {
             total.fallbacks += s.fallbacks;
         }
         total
+    }
+
+    /// [`cost`](Self::cost) at a few nearby points (at most [`GROUP_MAX`], e.g. the nodes of
+    /// one quadrature panel), to the same guarantee, with one shared traversal of the tree
+    /// (module docs, "Groups of queries"), on the calling thread. A value depends on its point
+    /// and its group, so it may differ from [`cost`](Self::cost) in the last bits.
+    ///
+    /// # Panics
+    /// If `points` and `out` differ in length or hold more than [`GROUP_MAX`] points (a
+    /// caller bug).
+    pub fn costs_group(&self, points: &[Vec2], out: &mut [f64]) {
+        assert!(points.len() == out.len() && points.len() <= GROUP, "costs_group: at most {GROUP} points, one value each");
+        if !points.is_empty() {
+            self.cost_group::<false>(points, out);
+        }
     }
 
     /// [`cost`](Self::cost) to the same guarantee at a group of at most [`GROUP`] nearby points,

@@ -124,6 +124,113 @@ pub(super) fn stretch_cached(
     (total, None)
 }
 
+/// Simulated time (s) by which [`LossScan`] advances its horizon per round: every flying UAV
+/// integrates the pieces it starts before the horizon. Past the first loss at most one round's
+/// pieces per UAV are integrated in vain (their integrals are kept for the stretch up to the
+/// loss), against the whole rest of every trajectory when each UAV was integrated to the next
+/// event at once.
+pub const LOSS_SCAN_ROUND_S: f64 = 5.0;
+
+/// One UAV's stretch for [`LossScan`]: its pieces with start arc lengths (m), the stretch's arc
+/// lengths `sa → sb` (m), the integral `need` of `J ds` that loses it (strength / m³), and the
+/// time map of its flight (`t = t0 + s / speed`).
+pub(super) struct ScanStretch<'a> {
+    pub pieces: &'a [(f64, Piece)],
+    pub sa: f64,
+    pub sb: f64,
+    pub need: f64,
+    pub t0: f64,
+    pub speed: f64,
+}
+
+/// Per UAV after a [`LossScan`]: the integral of `J ds` over the pieces it integrated, the
+/// arc length where it reached its need (if it did), and the integrals of the pieces it passed
+/// whole.
+pub(super) type ScanResult = (f64, Option<f64>, Vec<PieceIntegral>);
+
+/// The first loss among several UAVs' stretches, integrating them forward in simulated time
+/// together (rounds of [`LOSS_SCAN_ROUND_S`]) and stopping once no piece not yet integrated can
+/// start before the earliest loss found. Each UAV's pieces are integrated in their order with
+/// the arithmetic of [`stretch_cached`], so its integrals and loss point are the same bits; a
+/// UAV stopped early simply has fewer pieces integrated. Without a loss every stretch is
+/// integrated whole. `None` entries (UAVs not flying) get `(0, None, [])`.
+pub(super) fn first_loss_scan(field: &ThreatField, stretches: &[Option<ScanStretch<'_>>]) -> Vec<ScanResult> {
+    use rayon::prelude::*;
+    /// One UAV's progress: next piece, running total, loss arc length, kept integrals.
+    struct Cursor {
+        next: usize,
+        total: f64,
+        at: Option<f64>,
+        keep: Vec<PieceIntegral>,
+        done: bool,
+    }
+    impl Cursor {
+        /// Skip to the next piece with a part in the stretch: its index, bounds and start time;
+        /// `None` (and done) past the stretch.
+        fn peek(&mut self, st: &ScanStretch<'_>) -> Option<(usize, f64, f64, f64)> {
+            while !self.done {
+                let Some((o, g)) = st.pieces.get(self.next) else { break };
+                let (lo, hi) = ((st.sa - o).max(0.0), (st.sb - o).min(g.length));
+                if hi > lo {
+                    return Some((self.next, lo, hi, st.t0 + (o + lo) / st.speed));
+                }
+                if *o >= st.sb {
+                    break;
+                }
+                self.next += 1;
+            }
+            self.done = true;
+            None
+        }
+    }
+    let mut cursors: Vec<Cursor> = stretches
+        .iter()
+        .map(|st| Cursor { next: 0, total: 0.0, at: None, keep: Vec::new(), done: st.is_none() })
+        .collect();
+    let mut horizon = f64::NEG_INFINITY;
+    let mut best = f64::INFINITY;
+    loop {
+        // The earliest piece not integrated yet; a round covers at least it (so slow UAVs with
+        // pieces far apart in time take one round per piece, not one per LOSS_SCAN_ROUND_S).
+        let earliest = cursors
+            .iter_mut()
+            .zip(stretches)
+            .filter_map(|(c, st)| c.peek(st.as_ref()?).map(|p| p.3))
+            .fold(f64::INFINITY, f64::min);
+        if earliest == f64::INFINITY || earliest > best {
+            break;
+        }
+        horizon = (horizon + LOSS_SCAN_ROUND_S).max(earliest).min(best);
+        let h = horizon;
+        cursors.par_iter_mut().zip(stretches.par_iter()).for_each(|(c, st)| {
+            let Some(st) = st else { return };
+            while let Some((k, lo, hi, start)) = c.peek(st) {
+                if start > h {
+                    break;
+                }
+                let g = &st.pieces[k].1;
+                let inc = piece_exposure(field, g, lo, hi);
+                if st.need.is_finite() && c.total + inc >= st.need {
+                    let s = loss_point(field, g, lo, hi, st.need - c.total);
+                    c.total = st.need;
+                    c.at = Some(st.pieces[k].0 + s);
+                    c.done = true;
+                    break;
+                }
+                c.keep.push((k, lo, hi, inc));
+                c.total += inc;
+                c.next += 1;
+            }
+        });
+        for (c, st) in cursors.iter().zip(stretches) {
+            if let (Some(at), Some(st)) = (c.at, st) {
+                best = best.min(st.t0 + at / st.speed);
+            }
+        }
+    }
+    cursors.into_iter().map(|c| (c.total, c.at, c.keep)).collect()
+}
+
 /// The arc length `s` in `[lo, hi]` (m) along `piece` where `∫_{lo}^{s} J ds` reaches `need`
 /// (≥ 0), given that it does by `hi`: safeguarded Newton on the cumulative integral.
 pub fn loss_point(field: &ThreatField, piece: &Piece, lo: f64, hi: f64, need: f64) -> f64 {
@@ -279,6 +386,58 @@ mod tests {
             }
             let (got, at) = stretch(&field, &[(0.0, piece)], 0.0, piece.length, 2.0 * total);
             assert!(at.is_none() && ((got - total) / total).abs() < 1e-6);
+        }
+    }
+
+    /// The time-ordered scan finds the loss that integrating every UAV's whole stretch finds,
+    /// with the same bits, and integrates no piece that starts after it.
+    #[test]
+    fn the_loss_scan_finds_the_first_loss_of_whole_stretches() {
+        let field = ThreatField::new(&[
+            Threat { position: Vec2::new(2000.0, 300.0), strength: 1.0 },
+            Threat { position: Vec2::new(6000.0, -250.0), strength: 3.0 },
+        ]);
+        // Three UAVs on parallel tracks of 40 pieces of 250 m, at different speeds and offsets.
+        let tracks: Vec<Vec<(f64, Piece)>> = (0..3)
+            .map(|k| {
+                let y = 100.0 * k as f64;
+                (0..40)
+                    .map(|i| {
+                        let s0 = 250.0 * i as f64;
+                        (s0, Piece::new(Pose::new(Vec2::new(s0, y), 0.0), 250.0, 0.0, Construction::Eq6))
+                    })
+                    .collect()
+            })
+            .collect();
+        let speeds = [30.0, 22.0, 41.0];
+        let whole: Vec<f64> = tracks.iter().map(|t| stretch(&field, t, 120.0, 9900.0, f64::INFINITY).0).collect();
+        for frac in [0.05, 0.3, 0.6, 0.95, 1.5] {
+            let needs: Vec<f64> = whole.iter().enumerate().map(|(i, w)| w * frac * (1.0 + 0.2 * i as f64)).collect();
+            let stretches: Vec<Option<ScanStretch<'_>>> = tracks
+                .iter()
+                .zip(&speeds)
+                .zip(&needs)
+                .map(|((t, &speed), &need)| Some(ScanStretch { pieces: t, sa: 120.0, sb: 9900.0, need, t0: -3.0, speed }))
+                .chain(std::iter::once(None))
+                .collect();
+            let scanned = first_loss_scan(&field, &stretches);
+            assert_eq!(scanned.len(), 4);
+            assert_eq!(scanned[3], (0.0, None, Vec::new()));
+            let time = |i: usize, s: f64| -3.0 + s / speeds[i];
+            let reference: Vec<(f64, Option<f64>)> =
+                (0..3).map(|i| stretch(&field, &tracks[i], 120.0, 9900.0, needs[i])).collect();
+            let first = reference.iter().enumerate().filter_map(|(i, r)| r.1.map(|s| (time(i, s), i))).min_by(|a, b| a.0.total_cmp(&b.0));
+            let got = scanned.iter().enumerate().filter_map(|(i, r)| r.1.map(|s| (time(i, s), i))).min_by(|a, b| a.0.total_cmp(&b.0));
+            assert_eq!(got, first, "frac {frac}");
+            for (i, r) in scanned.iter().take(3).enumerate() {
+                match first {
+                    None => assert_eq!((r.0, r.1), reference[i], "no loss: whole stretches"),
+                    Some((t, _)) => {
+                        // Every piece integrated starts no later than the loss.
+                        assert!(r.2.iter().all(|&(k, lo, _, _)| time(i, tracks[i][k].0 + lo) <= t));
+                    }
+                }
+            }
         }
     }
 

@@ -47,16 +47,30 @@ const WG: [f64; 4] = [
     0.417_959_183_673_469_4,
 ];
 
-/// One Gauss–Kronrod panel on `[a, b]`: (K15 estimate, |K15 − G7|).
-fn gk15(f: &mut impl FnMut(f64) -> f64, a: f64, b: f64) -> (f64, f64) {
+/// Nodes of one Gauss–Kronrod (7, 15) panel.
+pub const PANEL_NODES: usize = 15;
+const _: () = assert!(PANEL_NODES <= crate::field::GROUP_MAX, "a panel's nodes are one field group");
+
+/// The nodes of the panel `[a, b]`: the centre, then `c − x_i, c + x_i` for each abscissa.
+fn panel_nodes(a: f64, b: f64) -> [f64; PANEL_NODES] {
     let c = 0.5 * (a + b);
     let h = 0.5 * (b - a);
-    let fc = f(c);
-    let mut k = WK[7] * fc;
-    let mut g = WG[3] * fc;
+    let mut x = [c; PANEL_NODES];
     for i in 0..7 {
-        let x = h * XK[i];
-        let s = f(c - x) + f(c + x);
+        x[1 + 2 * i] = c - h * XK[i];
+        x[2 + 2 * i] = c + h * XK[i];
+    }
+    x
+}
+
+/// One Gauss–Kronrod panel on `[a, b]` from the integrand at its nodes ([`panel_nodes`]
+/// order): (K15 estimate, |K15 − G7|).
+fn gk15(f: &[f64; PANEL_NODES], a: f64, b: f64) -> (f64, f64) {
+    let h = 0.5 * (b - a);
+    let mut k = WK[7] * f[0];
+    let mut g = WG[3] * f[0];
+    for i in 0..7 {
+        let s = f[1 + 2 * i] + f[2 + 2 * i];
         k += WK[i] * s;
         if i % 2 == 1 {
             g += WG[i / 2] * s;
@@ -68,15 +82,32 @@ fn gk15(f: &mut impl FnMut(f64) -> f64, a: f64, b: f64) -> (f64, f64) {
 /// `∫_a^b f` by globally adaptive Gauss–Kronrod (7, 15) to relative tolerance `rel_tol`:
 /// (value, error estimate).
 pub fn integrate(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, rel_tol: f64, initial_panels: usize) -> (f64, f64) {
+    integrate_panels(|x, out| *out = x.map(&mut f), a, b, rel_tol, initial_panels)
+}
+
+/// [`integrate`] with the integrand evaluated a panel at a time: `f(nodes, values)` fills the
+/// values at the panel's [`PANEL_NODES`] nodes (so that they can be evaluated together).
+pub fn integrate_panels(
+    mut f: impl FnMut(&[f64; PANEL_NODES], &mut [f64; PANEL_NODES]),
+    a: f64,
+    b: f64,
+    rel_tol: f64,
+    initial_panels: usize,
+) -> (f64, f64) {
     if !(b > a) {
         return (0.0, 0.0);
     }
+    let mut values = [0.0; PANEL_NODES];
+    let mut panel = |lo: f64, hi: f64| {
+        f(&panel_nodes(lo, hi), &mut values);
+        gk15(&values, lo, hi)
+    };
     let n0 = initial_panels.clamp(1, EXPOSURE_MAX_PANELS);
     let mut panels: Vec<(f64, f64, f64, f64)> = Vec::with_capacity(n0 + 16);
     for i in 0..n0 {
         let lo = a + (b - a) * i as f64 / n0 as f64;
         let hi = if i + 1 == n0 { b } else { a + (b - a) * (i + 1) as f64 / n0 as f64 };
-        let (v, e) = gk15(&mut f, lo, hi);
+        let (v, e) = panel(lo, hi);
         panels.push((lo, hi, v, e));
     }
     loop {
@@ -95,21 +126,29 @@ pub fn integrate(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, rel_tol: f64, in
         if !(mid > lo && mid < hi) {
             return (total, err); // cannot split further in floating point
         }
-        let (v1, e1) = gk15(&mut f, lo, mid);
-        let (v2, e2) = gk15(&mut f, mid, hi);
+        let (v1, e1) = panel(lo, mid);
+        let (v2, e2) = panel(mid, hi);
         panels[w] = (lo, mid, v1, e1);
         panels.push((mid, hi, v2, e2));
     }
 }
 
 /// `∫ J ds` (1/m³ · m, strength units) along `piece` from arc length `s0` to `s1` (m), to
-/// [`EXPOSURE_REL_TOL`]. Divide by the speed for `∫ J dt`.
+/// [`EXPOSURE_REL_TOL`]. Divide by the speed for `∫ J dt`. The nodes of each panel are
+/// evaluated together ([`ThreatField::costs_group`]: one traversal of the field's tree).
 pub fn piece_exposure(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> f64 {
     if field.is_empty() {
         return 0.0;
     }
     let n = ((s1 - s0) / EXPOSURE_PANEL_LENGTH).ceil().max(1.0) as usize;
-    integrate(|s| field.cost(piece.pose_at(s).position), s0, s1, EXPOSURE_REL_TOL, n).0
+    let mut points = [crate::geom::Vec2::ZERO; PANEL_NODES];
+    let f = |s: &[f64; PANEL_NODES], out: &mut [f64; PANEL_NODES]| {
+        for (p, &s) in points.iter_mut().zip(s) {
+            *p = piece.pose_at(s).position;
+        }
+        field.costs_group(&points, out);
+    };
+    integrate_panels(f, s0, s1, EXPOSURE_REL_TOL, n).0
 }
 
 #[cfg(test)]

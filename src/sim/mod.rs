@@ -586,6 +586,9 @@ impl Sim {
     fn from_plan(s: std::sync::Arc<Scenario>, opts: &SimOptions, initial: MissionPlan, draws: Option<attrition::Draws>) -> Self {
         let mut planner = initial.planner.clone();
         planner.measure = opts.record;
+        // Decisions follow one another: those with no threat inserted in between reuse the
+        // targets' shortest-path trees.
+        planner.keep_trees = true;
         let decision = &initial.decision;
         let live = opts.incremental.then(|| {
             let mut live = live::LiveGraph::from_graph(&planner.triangulation, planner.params, &decision.paths.graph);
@@ -777,20 +780,26 @@ impl Sim {
         if !(t1 > t0) {
             return None;
         }
-        let field = &self.planner.field;
-        let found: Vec<(f64, Option<f64>, Vec<attrition::PieceIntegral>)> = self
+        let stretches: Vec<Option<attrition::ScanStretch<'_>>> = self
             .uavs
-            .par_iter()
+            .iter()
             .enumerate()
             .map(|(i, u)| {
-                let mut keep = Vec::new();
                 if u.fate != UavFate::Flying {
-                    return (0.0, None, keep);
+                    return None;
                 }
                 let f = u.flight.as_ref().expect("flying");
                 let need = (draws.budget[i] - u.exposure) * u.speed;
-                let (inc, at) = attrition::stretch_cached(field, &f.pieces, u.s_at(t0), u.s_at(t1), need, &[], Some(&mut keep));
-                (inc, at.map(|s| (f.t0 + s / u.speed).clamp(t0, t1)), keep)
+                Some(attrition::ScanStretch { pieces: &f.pieces, sa: u.s_at(t0), sb: u.s_at(t1), need, t0: f.t0, speed: u.speed })
+            })
+            .collect();
+        let scanned = attrition::first_loss_scan(&self.planner.field, &stretches);
+        let found: Vec<(f64, Option<f64>, Vec<attrition::PieceIntegral>)> = scanned
+            .into_iter()
+            .zip(&self.uavs)
+            .map(|((inc, at, keep), u)| {
+                let t = at.map(|s| (u.flight.as_ref().expect("a loss is on a flight").t0 + s / u.speed).clamp(t0, t1));
+                (inc, t, keep)
             })
             .collect();
         let first = found
