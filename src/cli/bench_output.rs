@@ -16,8 +16,9 @@ pub fn output(threats: usize, uavs: usize, targets: usize, runs: usize, seed: u6
     let dir = tempfile::tempdir()?;
     let opts = super::plan_options(Solver::Exact, 0.0);
     let figures = FigureOptions::default();
-    // (planning wall, its CPU, rendering wall, writing wall, the rest's CPU, bytes)
-    let mut rows: Vec<[f64; 6]> = Vec::new();
+    // (planning wall, its CPU, rendering wall, writing wall, the rest's CPU, bytes, rendering and
+    // writing overlapped as `plan` does)
+    let mut rows: Vec<[f64; 7]> = Vec::new();
     for _ in 0..runs.max(1) {
         let cpu0 = process_cpu_seconds().unwrap_or(0.0);
         let plan = plan_mission_with(&s, &opts)?;
@@ -29,15 +30,21 @@ pub fn output(threats: usize, uavs: usize, targets: usize, runs: usize, seed: u6
         uavcoop::export::write_all(dir.path(), &files)?;
         let write = clock.elapsed().as_secs_f64();
         let cpu2 = process_cpu_seconds().unwrap_or(0.0);
+        // As `plan` does it: each file staged as soon as it is made.
+        let clock = Instant::now();
+        let staging = uavcoop::export::Staging::new(dir.path())?;
+        super::plan_files_staged(&plan, &figures, &staging)?;
+        staging.commit()?;
+        let overlapped = clock.elapsed().as_secs_f64();
         let bytes: usize = files.iter().map(|(_, b)| b.len()).sum();
-        rows.push([plan.timings.total, cpu1 - cpu0, render, write, cpu2 - cpu1, bytes as f64]);
+        rows.push([plan.timings.total, cpu1 - cpu0, render, write, cpu2 - cpu1, bytes as f64, overlapped]);
     }
     let med = |k: usize| {
         let mut v: Vec<f64> = rows.iter().map(|r| r[k]).collect();
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
-    let (plan, plan_cpu, render, write, out_cpu, bytes) = (med(0), med(1), med(2), med(3), med(4), med(5));
+    let (plan, plan_cpu, render, write, out_cpu, bytes, overlapped) = (med(0), med(1), med(2), med(3), med(4), med(5), med(6));
     println!(
         "output: {threats} threats, {uavs} UAVs, {targets} targets, {} threads, {} runs (median), {:.1} MB written",
         rayon::current_num_threads(),
@@ -47,6 +54,7 @@ pub fn output(threats: usize, uavs: usize, targets: usize, runs: usize, seed: u6
     println!("  planning (timings.total) {:>9.1} ms   cpu {:>9.1} ms", 1e3 * plan, 1e3 * plan_cpu);
     println!("  rendering files          {:>9.1} ms", 1e3 * render);
     println!("  writing files            {:>9.1} ms   cpu (rendering + writing) {:>9.1} ms", 1e3 * write, 1e3 * out_cpu);
+    println!("  both overlapped (as plan)  {:>9.1} ms   whole / planning: {:.2}", 1e3 * overlapped, (plan + overlapped) / plan);
     println!(
         "  whole / planning: {:.2} (wall), {:.2} (cpu)",
         (plan + render + write) / plan,

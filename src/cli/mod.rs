@@ -411,11 +411,15 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             progress.stage("planning");
             let plan = plan_mission_with(&s, &plan_options(solver, budget.pattern_budget)).map_err(decide_failure)?;
             warn(cli.quiet, uavcoop::decide::route_notes(&s, &plan.decision.routes, None));
-            progress.stage("rendering");
-            let mut files = plan_files(&plan, &figures);
+            progress.stage("rendering and writing");
+            let staging = export::Staging::new(out).map_err(|e| cannot_write(out, e))?;
+            let mut files = plan_files_staged(&plan, &figures, &staging).map_err(|e| cannot_write(out, e))?;
+            let from = files.len();
             let exports = ground::extend(&mut files, &plan, &export_flags.export, &export_flags.geo)?;
-            progress.stage("writing");
-            write(out, &files)?;
+            for (name, bytes) in &files[from..] {
+                staging.stage(name, bytes).map_err(|e| cannot_write(out, e))?;
+            }
+            staging.commit().map_err(|e| cannot_write(out, e))?;
             progress.finish();
             if !cli.quiet {
                 print_plan_summary(&plan);
@@ -570,8 +574,34 @@ fn sim_files(sim: &SimResult, o: &FigureOptions) -> Vec<(String, Vec<u8>)> {
 }
 
 fn write(out: &Path, files: &[(String, Vec<u8>)]) -> Result<(), Failure> {
-    export::write_all(out, files)
-        .map_err(|e| Failure::Input(anyhow::anyhow!("--out {}: cannot write: {e}", out.display())))
+    export::write_all(out, files).map_err(|e| cannot_write(out, e))
+}
+
+fn cannot_write(out: &Path, e: std::io::Error) -> Failure {
+    Failure::Input(anyhow::anyhow!("--out {}: cannot write: {e}", out.display()))
+}
+
+/// [`plan_files`], each file staged in `staging` as soon as it is made: plan.json (the largest)
+/// goes to the disk while the figures are still rendering.
+pub(crate) fn plan_files_staged(
+    plan: &MissionPlan,
+    o: &FigureOptions,
+    staging: &export::Staging,
+) -> std::io::Result<Vec<(String, Vec<u8>)>> {
+    let (json, figures) = rayon::join(
+        || {
+            let json = json::to_bytes(&json::PlanDoc::new(plan));
+            staging.stage("plan.json", &json).map(|()| json)
+        },
+        || {
+            use rayon::prelude::*;
+            let figures = svg::plan_figures(plan, o);
+            figures.par_iter().try_for_each(|(n, svg)| staging.stage(n, svg.as_bytes())).map(|()| figures)
+        },
+    );
+    let mut files = vec![("plan.json".to_owned(), json?)];
+    files.extend(figures?.into_iter().map(|(n, svg)| (n.to_owned(), svg.into_bytes())));
+    Ok(files)
 }
 
 /// Refuse an `--out` directory that cannot be one, before any work: an existing path that is

@@ -51,17 +51,47 @@ fn staged(path: &Path, bytes: &[u8]) -> std::io::Result<tempfile::NamedTempFile>
 /// files new (the temporary files are removed).
 pub fn write_all(dir: &Path, files: &[(String, Vec<u8>)]) -> std::io::Result<()> {
     use rayon::prelude::*;
-    std::fs::create_dir_all(dir)?;
-    let paths: Vec<std::path::PathBuf> = files.iter().map(|(name, _)| dir.join(name)).collect();
-    for parent in paths.iter().filter_map(|p| p.parent()) {
-        std::fs::create_dir_all(parent)?;
+    let staging = Staging::new(dir)?;
+    files.par_iter().try_for_each(|(name, bytes)| staging.stage(name, bytes))?;
+    staging.commit()
+}
+
+/// Output files staged as soon as each is produced, while others are still being made: each is
+/// written to a temporary file beside its place and synced, and [`Staging::commit`] renames
+/// them all into place once every one is staged. Dropped without a commit (a failure on the
+/// way), it removes its temporary files and no output file is new.
+pub struct Staging {
+    dir: std::path::PathBuf,
+    staged: std::sync::Mutex<Vec<(std::path::PathBuf, tempfile::NamedTempFile)>>,
+}
+
+impl Staging {
+    /// Staging into `dir` (created if missing).
+    pub fn new(dir: &Path) -> std::io::Result<Staging> {
+        std::fs::create_dir_all(dir)?;
+        Ok(Staging { dir: dir.to_path_buf(), staged: std::sync::Mutex::new(Vec::new()) })
     }
-    let staged: Vec<tempfile::NamedTempFile> =
-        paths.par_iter().zip(files.par_iter()).map(|(path, (_, bytes))| staged(path, bytes)).collect::<Result<_, _>>()?;
-    for (tmp, path) in staged.into_iter().zip(&paths) {
-        tmp.persist(path).map_err(|e| e.error)?;
+
+    /// Stage file `name` (relative to the directory; subdirectories are created) with `bytes`.
+    /// Safe to call from several threads at once.
+    pub fn stage(&self, name: &str, bytes: &[u8]) -> std::io::Result<()> {
+        let path = self.dir.join(name);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent)?;
+        }
+        let tmp = staged(&path, bytes)?;
+        self.staged.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push((path, tmp));
+        Ok(())
     }
-    Ok(())
+
+    /// Rename every staged file into place.
+    pub fn commit(self) -> std::io::Result<()> {
+        let staged = self.staged.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
+        for (path, tmp) in staged {
+            tmp.persist(&path).map_err(|e| e.error)?;
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]
