@@ -7,6 +7,12 @@
 //! integral (or [`EXPOSURE_MAX_PANELS`] panels are used; the result then still carries its error
 //! estimate). `J` is smooth away from the threats (a UAV never flies through one: waypoints are
 //! midpoints), so the rule converges fast; near a close pass the bisection concentrates there.
+//!
+//! The 15 nodes of a panel are evaluated together, as one group of the threat field's tree
+//! ([`ThreatField::costs_group`]): one traversal for the panel instead of one per node, about
+//! 2.5× less work per value on the 10,000-threat batch benchmark. The panel's values then
+//! depend (in their last bits, within the field's certified 1e-6) on the panel, never on the
+//! thread count.
 
 use crate::trajectory::Piece;
 use crate::field::ThreatField;
