@@ -77,6 +77,7 @@ pub mod bench;
 pub mod crossing;
 pub mod exposure;
 pub mod live;
+pub mod resume;
 mod sensing;
 
 use crate::assignment::{Policy, Solver};
@@ -853,11 +854,16 @@ impl Sim {
             });
         };
         let summary = self.finish(status);
+        Ok(self.into_result(summary))
+    }
+
+    /// The finished run as a [`SimResult`] (after [`Sim::finish`] gave its `summary`).
+    fn into_result(self, summary: Summary) -> SimResult {
         let final_no_fly = match &self.live {
             Some(live) => live.no_fly().to_vec(),
             None => crate::graph::Graph::build(&self.planner.triangulation, &self.planner.field, &self.planner.params, &[], &[]).no_fly,
         };
-        Ok(SimResult {
+        SimResult {
             scenario: (*self.s).clone(),
             initial: std::sync::Arc::try_unwrap(self.initial).unwrap_or_else(|a| (*a).clone()),
             events: self.events,
@@ -865,7 +871,7 @@ impl Sim {
             summary,
             final_planner: self.planner,
             final_no_fly,
-        })
+        }
     }
 
     fn process(&mut self, cands: Vec<Cand>) -> Result<(), SimError> {

@@ -245,6 +245,16 @@ impl Sensing {
         (best, out)
     }
 
+    /// One more pop-up, index `k` (the next one), timed at `t` (s), not known yet: it joins the
+    /// timed list where [`Sensing::new`] would have put it. `t` must not be before a timed
+    /// pop-up already known (it is placed after them).
+    pub(super) fn add_timed(&mut self, k: usize, t: f64) {
+        debug_assert_eq!(k, self.stamp.len(), "pop-ups are added in index order");
+        self.stamp.push(0);
+        let at = self.timed.partition_point(|&(a, j)| a.total_cmp(&t).then(j.cmp(&k)).is_lt());
+        self.timed.insert(at.max(self.timed_next), (t, k));
+    }
+
     /// Move the timed front past the timed pop-ups that are known now.
     pub(super) fn mark_known(&mut self, known: &[bool]) {
         while self.timed_next < self.timed.len() && known[self.timed[self.timed_next].1] {
