@@ -299,7 +299,7 @@ fn a_popup_mission_reusing_the_t0_plan_is_the_mission_simulated_from_scratch() {
     let m = Mission::simulate(s.clone(), s.popups.len(), &opts).unwrap();
     let popup = uavcoop::scenario::Popup { position: uavcoop::geom::Vec2::new(4000.0, 3000.0), strength: 1.0, time: Some(50.0) };
     let with = m.with_popup(popup);
-    let reused = m.with_popups(with.clone(), &opts).unwrap();
+    let reused = m.with_popups(with.clone()).unwrap();
     let fresh = Mission::simulate(with, s.popups.len(), &opts).unwrap();
     let mut a: Value = serde_json::from_slice(&reused.sim_json()).unwrap();
     let mut b: Value = serde_json::from_slice(&fresh.sim_json()).unwrap();
@@ -307,4 +307,34 @@ fn a_popup_mission_reusing_the_t0_plan_is_the_mission_simulated_from_scratch() {
     without_clocks(&mut b);
     assert_eq!(a, b);
     assert!(reused.decision_after_popup(s.popups.len()).is_some());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn two_clicks_in_a_row_give_the_mission_with_both_popups() {
+    let app = app();
+    let plan = get_json(&app, "/api/plan").await;
+    let s = scenario::load_str(PAPER, Format::Toml).unwrap();
+    let n = s.popups.len();
+    // The second click earlier than the first (the first's own states are then of no use), and
+    // a third later than both (resumed from the second's states).
+    let clicks = [("U1", 0.6, 40.0), ("U2", 0.5, 25.0), ("U3", 0.5, 60.0)];
+    let mut with = s.clone();
+    for (k, &(uav, frac, t)) in clicks.iter().enumerate() {
+        let p = ahead_on_route(&plan, uav, frac);
+        let (status, _, body) = send(&app, popup(&format!(r#"{{"position": [{}, {}], "t": {t}}}"#, p[0], p[1]))).await;
+        assert_eq!(status, StatusCode::OK, "click {k}: {}", String::from_utf8_lossy(&body));
+        let ev: Value = serde_json::from_slice(&body).unwrap();
+        assert_eq!(ev["t"].as_f64(), Some(t));
+        with.popups.push(uavcoop::scenario::Popup { position: uavcoop::geom::Vec2::new(p[0], p[1]), strength: 1.0, time: Some(t) });
+        // GET /api/sim is the mission of every pop-up so far, simulated from scratch.
+        let mut served = get_json(&app, "/api/sim").await;
+        assert!(served["events"].as_array().unwrap().contains(&ev), "click {k}: the answer is sim.json's event");
+        let fresh = Mission::simulate(with.clone(), n, &SimOptions::default()).unwrap();
+        let mut want: Value = serde_json::from_slice(&fresh.sim_json()).unwrap();
+        without_clocks(&mut served);
+        without_clocks(&mut want);
+        assert_eq!(served, want, "click {k}");
+    }
+    let sc = get_json(&app, "/api/scenario").await;
+    assert_eq!(sc["popup"].as_array().unwrap().len(), n + clicks.len());
 }

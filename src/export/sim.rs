@@ -225,9 +225,14 @@ fn event_doc<'a>(s: &'a Scenario, proj: Option<&Projection>, e: &'a Event) -> Ev
 /// Event `index` of `r.events` as `sim.json` lists it (pretty JSON, trailing newline), or `None`
 /// past the end.
 pub fn event_json(r: &SimResult, index: usize) -> Option<Vec<u8>> {
-    let e = r.events.get(index)?;
-    let proj = r.scenario.origin.map(Projection::new);
-    Some(to_bytes(&event_doc(&r.scenario, proj.as_ref(), e)))
+    Some(event_json_of(&r.scenario, r.events.get(index)?))
+}
+
+/// One event of a simulation of `s` as `sim.json` lists it (bytes), from the event alone (while
+/// the simulation still runs).
+pub fn event_json_of(s: &Scenario, e: &Event) -> Vec<u8> {
+    let proj = s.origin.map(Projection::new);
+    to_bytes(&event_doc(s, proj.as_ref(), e))
 }
 
 /// `sim.json` as bytes (pretty JSON, trailing newline).

@@ -7,6 +7,7 @@ use super::state::{AppState, Mission};
 use crate::export::ground::{ExportFormat, ExportOptions, GroundMission, export_files};
 use crate::scenario::{self, Format, Popup, ScenarioError, Short};
 use crate::sim::SimError;
+use crate::sim::resume::ResumeError;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
 use axum::extract::{Path, State};
@@ -44,6 +45,13 @@ impl ApiError {
             field: e.field.clone(),
             line: e.line,
             column: e.column,
+        }
+    }
+
+    fn resume(e: ResumeError) -> Self {
+        match e {
+            ResumeError::Sim(e) => ApiError::sim(e),
+            e => ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, format!("internal error: {e}")),
         }
     }
 
@@ -244,45 +252,49 @@ pub async fn post_popup(State(st): State<Arc<AppState>>, headers: HeaderMap, b: 
         e.field = Some(field.into());
         return Err(e);
     }
-    // Two steps on one blocking thread, the job's place and lock held throughout: the mission up
-    // to t (cheap when t is early) gives the answer at once; the whole mission follows, and
-    // reads wait for it.
+    // One run on a blocking thread, the job's place and lock held throughout: the mission
+    // resumed from its last state before t (`crate::sim::resume`) answers as soon as the
+    // decision at t is made, and runs on to the end while reads wait for it.
     let unsettled = st.unsettle().await;
     let (tx, rx) = tokio::sync::oneshot::channel::<Result<Vec<u8>, ApiError>>();
-    let opts = st.options;
     let st2 = st.clone();
     let t = req.t;
     tokio::task::spawn_blocking(move || {
         let (_slot, _running, _unsettled) = (slot, running, unsettled);
         let scenario = m.with_popup(Popup { position: p, strength: req.strength, time: Some(t) });
         let index = scenario.popups.len() - 1;
-        let first = match m.simulate_until(&scenario, t, &opts) {
-            Ok(sim) => sim,
-            Err(e) => return drop(tx.send(Err(ApiError::sim(e)))),
-        };
-        let Some(ev) = super::state::decision_after_popup(&first, index) else {
+        let names = scenario.clone();
+        let conflict = || {
             let why = format!("no UAV is flying at t = {} s (the mission is over by then): nothing to replan; the pop-up was not added", Short(t));
-            return drop(tx.send(Err(ApiError::new(StatusCode::CONFLICT, why))));
+            ApiError::new(StatusCode::CONFLICT, why)
         };
-        let Some(bytes) = crate::export::sim::event_json(&first, ev) else {
-            return drop(tx.send(Err(ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal error: decision event missing"))));
-        };
-        // The whole mission with the pop-up; its decision at t is the one answered (the same
-        // computation, deterministic), so it carries the answered event's wall times.
-        let _ = tx.send(Ok(bytes.clone()));
-        match m.with_popups(scenario, &opts) {
-            Ok(mut next) => {
-                match next.decision_after_popup(index) {
-                    Some(k) => next.time_decision_as(k, &first.events[ev]),
-                    None => eprintln!("internal error: the pop-up at t = {t} s made no decision in the whole mission"),
+        let (mut tx, mut replanned) = (Some(tx), false);
+        let next = m.with_popups_seeing(scenario, &mut |events| {
+            if tx.is_none() || !events.iter().any(|e| super::state::is_detection(e, index)) {
+                return;
+            }
+            let answer = match super::state::decision_after_popup(events, index) {
+                Some(k) => {
+                    replanned = true;
+                    Ok(crate::export::sim::event_json_of(&names, &events[k]))
                 }
-                if next.decision_after_popup(index).and_then(|k| crate::export::sim::event_json(&next.sim, k)) != Some(bytes) {
-                    eprintln!("internal error: the whole mission's decision at t = {t} s differs from the one answered");
-                }
+                None => Err(conflict()),
+            };
+            if let Some(tx) = tx.take() {
+                let _ = tx.send(answer);
+            }
+        });
+        match next {
+            Ok(next) if replanned => {
                 next.view_json();
                 st2.replace(next);
             }
-            Err(e) => eprintln!("error: the mission with the pop-up at t = {t} s could not be completed: {e}"),
+            // Never detected: the mission ended before t.
+            Ok(_) => drop(tx.map(|tx| tx.send(Err(conflict())))),
+            Err(e) => match tx {
+                Some(tx) => drop(tx.send(Err(ApiError::resume(e)))),
+                None => eprintln!("error: the mission with the pop-up at t = {t} s could not be completed: {e}"),
+            },
         }
     });
     match rx.await {

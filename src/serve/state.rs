@@ -4,7 +4,8 @@
 use crate::decide::MissionPlan;
 use crate::export::{self, json};
 use crate::scenario::{Popup, Scenario};
-use crate::sim::{EventKind, SimError, SimOptions, SimResult, simulate, simulate_planned};
+use crate::sim::resume::{Recorded, ResumeError, record};
+use crate::sim::{Event, EventKind, SimError, SimOptions, SimResult};
 use crate::scenario::Short;
 use std::sync::{Arc, OnceLock, RwLock};
 use tokio::sync::{Mutex, OwnedMutexGuard, OwnedRwLockWriteGuard, OwnedSemaphorePermit, RwLock as AsyncRwLock, RwLockReadGuard, Semaphore};
@@ -20,8 +21,9 @@ pub struct Mission {
     pub scenario: Scenario,
     /// How many of `scenario.popups` came from the scenario file (the rest are users').
     pub file_popups: usize,
-    /// The simulation of `scenario` (its `initial` is the t = 0 plan).
-    pub sim: SimResult,
+    /// The simulation of `scenario` (its `initial` is the t = 0 plan), with the checkpoints a
+    /// pop-up's mission resumes from.
+    run: Recorded,
     plan_json: OnceLock<Arc<Vec<u8>>>,
     sim_json: OnceLock<Arc<Vec<u8>>>,
     view_json: OnceLock<Arc<Vec<u8>>>,
@@ -31,50 +33,44 @@ pub struct Mission {
 impl Mission {
     /// Simulate `scenario` (of which the first `file_popups` pop-ups came from its file).
     pub fn simulate(scenario: Scenario, file_popups: usize, opts: &SimOptions) -> Result<Self, SimError> {
-        let sim = simulate(&scenario, opts)?;
-        Ok(Mission {
+        let run = record(&scenario, opts)?;
+        Ok(Mission::of(scenario, file_popups, run))
+    }
+
+    fn of(scenario: Scenario, file_popups: usize, run: Recorded) -> Self {
+        Mission {
             scenario,
             file_popups,
-            sim,
+            run,
             plan_json: OnceLock::new(),
             sim_json: OnceLock::new(),
             view_json: OnceLock::new(),
             scenario_json: OnceLock::new(),
-        })
+        }
     }
 
-    /// The mission of `scenario`, which differs from this one's only in its pop-ups: this
-    /// mission's t = 0 plan is reused (it does not see pop-ups), the flight simulated anew.
-    pub fn with_popups(&self, scenario: Scenario, opts: &SimOptions) -> Result<Self, SimError> {
-        let mut initial = self.sim.initial.clone();
-        initial.scenario = scenario.clone();
-        let sim = simulate_planned(&scenario, initial, opts)?;
-        Ok(Mission {
-            scenario,
-            file_popups: self.file_popups,
-            sim,
-            plan_json: OnceLock::new(),
-            sim_json: OnceLock::new(),
-            view_json: OnceLock::new(),
-            scenario_json: OnceLock::new(),
-        })
+    /// The mission of `scenario`, this one's with timed pop-ups appended ([`Mission::with_popup`]):
+    /// this mission's run resumed from its last state before the first of them
+    /// ([`crate::sim::resume`]), the same as simulating `scenario` from t = 0.
+    pub fn with_popups(&self, scenario: Scenario) -> Result<Self, ResumeError> {
+        self.with_popups_seeing(scenario, &mut |_| {})
     }
 
-    /// The simulation of `scenario` (this mission's, with pop-ups added) up to `t` only (s): its
-    /// `time_limit` cut to `t`, the t = 0 plan reused. Everything up to and including the
-    /// decisions at `t` is what the whole run gives (the run is deterministic and nothing before
-    /// the limit depends on it), at a fraction of the cost when `t` is early.
-    pub fn simulate_until(&self, scenario: &Scenario, t: f64, opts: &SimOptions) -> Result<SimResult, SimError> {
-        let mut cut = scenario.clone();
-        cut.simulation.time_limit = cut.simulation.time_limit.min(t);
-        let mut initial = self.sim.initial.clone();
-        initial.scenario = cut.clone();
-        simulate_planned(&cut, initial, opts)
+    /// [`Mission::with_popups`], calling `on_events` with each step's new events as the run
+    /// makes them (the caller may answer from a decision before the run ends).
+    pub fn with_popups_seeing(&self, scenario: Scenario, on_events: &mut dyn FnMut(&[Event])) -> Result<Self, ResumeError> {
+        let run = self.run.resume_with(&scenario, on_events)?;
+        Ok(Mission::of(scenario, self.file_popups, run))
+    }
+
+    /// The simulation.
+    pub fn sim(&self) -> &SimResult {
+        self.run.result()
     }
 
     /// The t = 0 plan.
     pub fn plan(&self) -> &MissionPlan {
-        &self.sim.initial
+        &self.sim().initial
     }
 
     /// `plan.json` of the t = 0 plan.
@@ -84,7 +80,7 @@ impl Mission {
 
     /// `sim.json`.
     pub fn sim_json(&self) -> Arc<Vec<u8>> {
-        self.sim_json.get_or_init(|| Arc::new(export::sim::sim_json(&self.sim))).clone()
+        self.sim_json.get_or_init(|| Arc::new(export::sim::sim_json(self.sim()))).clone()
     }
 
     /// The page's compact document ([`super::view`]).
@@ -105,35 +101,23 @@ impl Mission {
         s
     }
 
-    /// The decision at index `ev` takes its wall-clock figures (`compute_s`, `report_s`) from
-    /// `from` (the same decision computed by an earlier run, whose event was already answered).
-    pub fn time_decision_as(&mut self, ev: usize, from: &crate::sim::Event) {
-        let rec = |k: &EventKind| match k {
-            EventKind::Replan(r) | EventKind::Reassign { record: r, .. } => Some((r.compute_s, r.report_s)),
-            _ => None,
-        };
-        let Some((c, r)) = rec(&from.kind) else { return };
-        if let Some(e) = self.sim.events.get_mut(ev) {
-            if let EventKind::Replan(x) | EventKind::Reassign { record: x, .. } = &mut e.kind {
-                x.compute_s = c;
-                x.report_s = r;
-            }
-        }
-    }
-
     /// The index in `sim.events` of the decision that followed the detection of pop-up
     /// `popup` ([`decision_after_popup`]).
     pub fn decision_after_popup(&self, popup: usize) -> Option<usize> {
-        decision_after_popup(&self.sim, popup)
+        decision_after_popup(&self.sim().events, popup)
     }
 }
 
-/// The index in `sim.events` of the decision (a `replan`, or a `reassign` when a target fell at
-/// the same instant) that followed the detection of pop-up `popup`, if any (none when no UAV
-/// flies by then).
-pub fn decision_after_popup(sim: &SimResult, popup: usize) -> Option<usize> {
-    let events = &sim.events;
-    let at = events.iter().position(|e| matches!(e.kind, EventKind::PopupDetected { popup: k, .. } if k == popup))?;
+/// Whether `e` is the detection of pop-up `popup`.
+pub fn is_detection(e: &Event, popup: usize) -> bool {
+    matches!(e.kind, EventKind::PopupDetected { popup: k, .. } if k == popup)
+}
+
+/// The index in `events` (a simulation's, or one step's) of the decision (a `replan`, or a
+/// `reassign` when a target fell at the same instant) that followed the detection of pop-up
+/// `popup`, if any (none when no UAV flies by then).
+pub fn decision_after_popup(events: &[Event], popup: usize) -> Option<usize> {
+    let at = events.iter().position(|e| is_detection(e, popup))?;
     let t = events[at].t;
     events[at..]
         .iter()
@@ -223,7 +207,7 @@ pub fn popup_refusal(m: &Mission, p: crate::geom::Vec2, t: f64) -> Option<(&'sta
             ),
         ));
     }
-    let end = m.sim.summary.end_time;
+    let end = m.sim().summary.end_time;
     if !(0.0..=end).contains(&t) {
         return Some(("t", format!("t = {}: must be from 0 to the end of the current simulation, {} s", Short(t), Short(end))));
     }

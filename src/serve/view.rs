@@ -142,7 +142,7 @@ fn decision_event<'a>(s: &'a Scenario, t: f64, kind: &'static str, r: &'a Decisi
 
 /// The view document of `m` (compact JSON bytes).
 pub fn view_json(m: &Mission) -> Vec<u8> {
-    let sim = &m.sim;
+    let sim = m.sim();
     let s = &sim.scenario;
     let plan = &sim.initial;
     let d = &plan.decision;
