@@ -321,14 +321,23 @@ async fn two_clicks_in_a_row_give_the_mission_with_both_popups() {
     let mut with = s.clone();
     for (k, &(uav, frac, t)) in clicks.iter().enumerate() {
         let p = ahead_on_route(&plan, uav, frac);
-        let (status, _, body) = send(&app, popup(&format!(r#"{{"position": [{}, {}], "t": {t}}}"#, p[0], p[1]))).await;
+        // The second asks for the answer without its threat list, as the page does.
+        let brief = k == 1;
+        let body = format!(r#"{{"position": [{}, {}], "t": {t}, "answer_threats": {}}}"#, p[0], p[1], !brief);
+        let (status, _, body) = send(&app, popup(&body)).await;
         assert_eq!(status, StatusCode::OK, "click {k}: {}", String::from_utf8_lossy(&body));
-        let ev: Value = serde_json::from_slice(&body).unwrap();
+        let mut ev: Value = serde_json::from_slice(&body).unwrap();
         assert_eq!(ev["t"].as_f64(), Some(t));
+        assert_eq!(ev["threats"].as_array().unwrap().is_empty(), brief, "click {k}");
         with.popups.push(uavcoop::scenario::Popup { position: uavcoop::geom::Vec2::new(p[0], p[1]), strength: 1.0, time: Some(t) });
         // GET /api/sim is the mission of every pop-up so far, simulated from scratch.
         let mut served = get_json(&app, "/api/sim").await;
-        assert!(served["events"].as_array().unwrap().contains(&ev), "click {k}: the answer is sim.json's event");
+        let at = served["events"].as_array().unwrap().iter().find(|e| e["kind"] == ev["kind"] && e["t"] == ev["t"]).expect("the decision");
+        if brief {
+            assert!(at["threats"].as_array().unwrap().len() > s.threats.len());
+            ev["threats"] = at["threats"].clone();
+        }
+        assert_eq!(at, &ev, "click {k}: the answer is sim.json's event");
         let fresh = Mission::simulate(with.clone(), n, &SimOptions::default()).unwrap();
         let mut want: Value = serde_json::from_slice(&fresh.sim_json()).unwrap();
         without_clocks(&mut served);

@@ -6,7 +6,7 @@
 use super::state::{AppState, Mission};
 use crate::export::ground::{ExportFormat, ExportOptions, GroundMission, export_files};
 use crate::scenario::{self, Format, Popup, ScenarioError, Short};
-use crate::sim::SimError;
+use crate::sim::{EventKind, SimError};
 use crate::sim::resume::ResumeError;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
@@ -206,13 +206,23 @@ struct PopupRequest {
     /// Strength of Eq. 1 (default 1), ≥ 0.
     #[serde(default = "one")]
     strength: f64,
+    /// Whether the answer lists the threats known at the decision (default true, as sim.json
+    /// does). False leaves the answer's `threats` empty: the page knows them, and at 10 000
+    /// threats the list is most of the answer (about 1.3 MB).
+    #[serde(default = "yes")]
+    answer_threats: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn one() -> f64 {
     1.0
 }
 
-/// `POST /api/popup {"position": [x, y], "t": s}`: a pop-up threat known at `t`, through the
+/// `POST /api/popup {"position": [x, y], "t": s}` (optional: `"strength"`, default 1;
+/// `"answer_threats": false` to leave the answer's `threats` list empty): a pop-up threat known at `t`, through the
 /// simulation's own path (it is a timed pop-up of the mission from now on: the simulation up to
 /// `t` is unchanged, at `t` the threat is inserted and every flying UAV replanned). The answer is
 /// that decision's event as in sim.json (a `replan`, or a `reassign` when a target fell at the
@@ -276,7 +286,11 @@ pub async fn post_popup(State(st): State<Arc<AppState>>, headers: HeaderMap, b: 
             let answer = match super::state::decision_after_popup(events, index) {
                 Some(k) => {
                     replanned = true;
-                    Ok(crate::export::sim::event_json_of(&names, &events[k]))
+                    let mut e = events[k].clone();
+                    if let (false, EventKind::Replan(r) | EventKind::Reassign { record: r, .. }) = (req.answer_threats, &mut e.kind) {
+                        r.threats = Vec::new();
+                    }
+                    Ok(crate::export::sim::event_json_of(&names, &e))
                 }
                 None => Err(conflict()),
             };

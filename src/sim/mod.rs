@@ -565,6 +565,9 @@ struct Sim {
     /// Exposure integrals the loss check already computed from the current time, for
     /// [`Sim::advance`].
     pending: Option<Pending>,
+    /// When `Some`, [`Sim::advance`] leaves here per UAV the integrals of the pieces of its last
+    /// stretch, for a resumed run to reuse ([`resume`]).
+    flown_pieces: Option<Vec<Vec<attrition::PieceIntegral>>>,
 }
 
 /// What the loss check integrated from time `t0` (see [`Sim::first_loss`]).
@@ -624,6 +627,7 @@ impl Sim {
             t: 0.0,
             draws,
             pending: None,
+            flown_pieces: None,
             s,
         };
         let routed: Vec<usize> = sim.initial.decision.routes.iter().map(|r| r.uav).collect();
@@ -699,20 +703,25 @@ impl Sim {
             Some(Pending::Pieces { t0: a, pieces }) if a == t0 => (None, Some(pieces)),
             _ => (None, None),
         };
+        // Per UAV: the piece integrals of this stretch, when kept for a resumed run ([`resume`]).
+        let mut flown: Vec<Vec<attrition::PieceIntegral>> = vec![Vec::new(); self.uavs.len()];
+        let keep_flown = self.flown_pieces.is_some();
         if t1 > t0 {
             let field = &self.planner.field;
             let dt = self.s.simulation.sample_dt;
             let record = self.opts.record;
-            self.uavs.par_iter_mut().zip(self.tracks.par_iter_mut()).enumerate().for_each(|(i, (u, track))| {
+            let each = self.uavs.par_iter_mut().zip(self.tracks.par_iter_mut()).zip(flown.par_iter_mut());
+            each.enumerate().for_each(|(i, ((u, track), keep))| {
                 if u.fate != UavFate::Flying {
                     return;
                 }
                 let (sa, sb) = (u.s_at(t0), u.s_at(t1));
                 let f = u.flight.as_ref().expect("flying");
                 let known = pieces.as_ref().map_or(&[][..], |p| p[i].as_slice());
+                let keep = keep_flown.then_some(keep);
                 let integral = match &whole {
                     Some(inc) => inc[i],
-                    None => attrition::stretch_cached(field, &f.pieces, sa, sb, f64::INFINITY, known, None).0,
+                    None => attrition::stretch_cached(field, &f.pieces, sa, sb, f64::INFINITY, known, keep).0,
                 };
                 u.exposure += integral / u.speed;
                 u.flown += sb - sa;
@@ -731,6 +740,9 @@ impl Sim {
                     k += 1;
                 }
             });
+        }
+        if keep_flown {
+            self.flown_pieces = Some(flown);
         }
         self.t = t1;
         for i in 0..self.uavs.len() {

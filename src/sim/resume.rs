@@ -32,7 +32,8 @@
 //! lack are all timed after their horizons) and records its own from there, so that it can be
 //! resumed again (a second click).
 
-use super::{Event, Sim, SimError, SimOptions, SimResult};
+use super::attrition::PieceIntegral;
+use super::{Event, Pending, Sim, SimError, SimOptions, SimResult};
 use crate::decide::{MissionPlan, PlanOptions, plan_mission_by};
 use crate::scenario::Scenario;
 use std::sync::Arc;
@@ -53,6 +54,10 @@ struct Checkpoint {
     events: usize,
     /// Per UAV: how many track samples the state had.
     tracks: Vec<usize>,
+    /// Per UAV: the exposure integrals of the pieces flown in the next step (empty after the
+    /// last). A resumed run's first stretch ends earlier, so every piece it passes whole but
+    /// the last is one of these, with the same bounds: the same integral, not computed again.
+    next_pieces: Vec<Vec<PieceIntegral>>,
 }
 
 impl Checkpoint {
@@ -60,10 +65,13 @@ impl Checkpoint {
     fn of(sim: &mut Sim, step: u64, horizon: f64) -> Self {
         let events = std::mem::take(&mut sim.events);
         let tracks = std::mem::take(&mut sim.tracks);
+        let flown = sim.flown_pieces.take();
         let copy = sim.clone();
         sim.events = events;
         sim.tracks = tracks;
-        Checkpoint { sim: copy, step, horizon, events: sim.events.len(), tracks: sim.tracks.iter().map(Vec::len).collect() }
+        sim.flown_pieces = flown;
+        let tracks = sim.tracks.iter().map(Vec::len).collect();
+        Checkpoint { sim: copy, step, horizon, events: sim.events.len(), tracks, next_pieces: Vec::new() }
     }
 }
 
@@ -100,21 +108,24 @@ pub fn record(scenario: &Scenario, opts: &SimOptions) -> Result<Recorded, SimErr
 pub fn record_planned(scenario: &Scenario, initial: MissionPlan, opts: &SimOptions) -> Result<Recorded, SimError> {
     let draws = scenario.attrition.map(|a| super::attrition::Draws::new(&a, a.seed, scenario.uavs.len()));
     let mut sim = Sim::from_plan(Arc::new(scenario.clone()), opts, initial, draws);
-    let start = Arc::new(Checkpoint::of(&mut sim, 0, f64::NEG_INFINITY));
-    drive(sim, vec![start], 1, &mut |_| {})
+    let start = Checkpoint::of(&mut sim, 0, f64::NEG_INFINITY);
+    drive(sim, Vec::new(), Some(start), 1, &mut |_| {})
 }
 
-/// Run `sim` to the end, keeping checkpoints after `kept` (the last of which is `sim`'s state)
-/// every `stride` steps within [`MAX_CHECKPOINTS`]; `on_events` sees each step's new events.
+/// Run `sim` to the end, keeping checkpoints after `kept` every `stride` steps within
+/// [`MAX_CHECKPOINTS`]; `open` is the state `sim` is in when it is to be kept (else the last of
+/// `kept` is). `on_events` sees each step's new events.
 fn drive(
     mut sim: Sim,
     mut kept: Vec<Arc<Checkpoint>>,
+    mut open: Option<Checkpoint>,
     mut stride: u64,
     on_events: &mut dyn FnMut(&[Event]),
 ) -> Result<Recorded, SimError> {
-    let last = kept.last().expect("a run starts from a checkpoint");
-    let (mut step, mut horizon) = (last.step, last.horizon);
+    let last = open.as_ref().map_or_else(|| kept.last().map(|c| (c.step, c.horizon)), |c| Some((c.step, c.horizon)));
+    let (mut step, mut horizon) = last.expect("a run starts from a checkpoint");
     let limit = sim.s.simulation.time_limit;
+    sim.flown_pieces = Some(Vec::new());
     let status = loop {
         // The step's horizon (module docs): what `Sim::step` looks ahead to. Only skipping
         // pop-ups known already, `next_events` leaves the state as the step finds it.
@@ -122,23 +133,32 @@ fn drive(
         let before = sim.events.len();
         let done = sim.step()?;
         on_events(&sim.events[before..]);
+        if let Some(mut c) = open.take() {
+            c.next_pieces = sim.flown_pieces.replace(Vec::new()).unwrap_or_default();
+            kept.push(Arc::new(c));
+            if kept.len() > MAX_CHECKPOINTS {
+                stride *= 2;
+                kept.retain(|c| c.step % stride == 0);
+            }
+        }
         if let Some(status) = done {
             break status;
         }
         step += 1;
         horizon = horizon.max(ahead);
         if step % stride == 0 {
-            kept.push(Arc::new(Checkpoint::of(&mut sim, step, horizon)));
-            if kept.len() > MAX_CHECKPOINTS {
-                stride *= 2;
-                kept.retain(|c| c.step % stride == 0);
-            }
+            open = Some(Checkpoint::of(&mut sim, step, horizon));
         }
     };
     let before = sim.events.len();
     let summary = sim.finish(status);
     on_events(&sim.events[before..]);
-    Ok(Recorded { result: sim.into_result(summary), checkpoints: kept, stride, resumed_from: None })
+    let mut result = sim.into_result(summary);
+    // The plan's scenario is the run's (a resumed run carries the plan of the recorded one).
+    if result.initial.scenario != result.scenario {
+        result.initial.scenario = result.scenario.clone();
+    }
+    Ok(Recorded { result, checkpoints: kept, stride, resumed_from: None })
 }
 
 impl Recorded {
@@ -173,7 +193,7 @@ impl Recorded {
     /// [`Recorded::resume`], calling `on_events` with the events of each step as they are made
     /// (a caller may answer from a decision before the run ends).
     pub fn resume_with(&self, scenario: &Scenario, on_events: &mut dyn FnMut(&[Event])) -> Result<Recorded, ResumeError> {
-        let first = self.first_added(scenario)?;
+            let first = self.first_added(scenario)?;
         // Horizons are kept as running maxima, so the usable checkpoints are a prefix; the
         // start (horizon −∞) always is one.
         let usable = self.checkpoints.partition_point(|c| c.horizon < first).max(1);
@@ -181,16 +201,18 @@ impl Recorded {
         let mut sim = c.sim.clone();
         sim.events = self.result.events[..c.events].to_vec();
         sim.tracks = self.result.tracks.iter().zip(&c.tracks).map(|(t, &n)| t[..n].to_vec()).collect();
-        let mut initial = self.result.initial.clone();
-        initial.scenario = scenario.clone();
         for k in sim.popup_known.len()..scenario.popups.len() {
             let t = scenario.popups[k].time.expect("checked: added pop-ups are timed");
             sim.popup_known.push(false);
             sim.sensing.add_timed(k, t);
         }
         sim.s = Arc::new(scenario.clone());
-        sim.initial = Arc::new(initial);
-        let mut run = drive(sim, self.checkpoints[..usable].to_vec(), self.stride, on_events)?;
+        // The first stretch reuses the integrals of the pieces the recorded one passed whole
+        // (with attrition, the loss search computes its own).
+        if c.next_pieces.len() == sim.uavs.len() {
+            sim.pending = Some(Pending::Pieces { t0: sim.t, pieces: c.next_pieces.clone() });
+        }
+        let mut run = drive(sim, self.checkpoints[..usable].to_vec(), None, self.stride, on_events)?;
         run.resumed_from = Some(c.sim.t);
         Ok(run)
     }

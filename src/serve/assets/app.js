@@ -547,7 +547,9 @@
     try {
       const ev = await fetchJson('/api/popup', {
         method: 'POST', headers: { 'Content-Type': 'application/json' },
-        body: JSON.stringify({ position: [x, y], t }),
+        // The answer without its threat list (the page has it): at 10 000 threats that list is
+        // most of the answer's bytes and of its parse time.
+        body: JSON.stringify({ position: [x, y], t, answer_threats: false }),
       });
       const answered = performance.now();
       applyDecision(ev, [x, y]);
