@@ -23,8 +23,9 @@
 //! (which it shares up to the checkpoint). At most [`MAX_CHECKPOINTS`] are kept: one every
 //! `stride` steps, the stride doubling (every other checkpoint dropped, the start always kept)
 //! each time the count would pass the bound, so they stay evenly spread over the run's steps. At
-//! 10 000 threats a state is a few megabytes (the triangulation, the field and the graph of about
-//! 20 000 triangles), so the bound keeps a mission's checkpoints to a few hundred megabytes.
+//! 10 000 threats a state is estimated (not measured) at a few megabytes (the triangulation, the
+//! field and the graph of about 20 000 triangles), so the bound keeps a mission's checkpoints to a
+//! few hundred megabytes at most.
 //! Resuming from an earlier checkpoint than the latest usable one is still exact; it only
 //! simulates more.
 //!
