@@ -235,6 +235,14 @@ pub fn event_json_of(s: &Scenario, e: &Event) -> Vec<u8> {
     to_bytes(&event_doc(s, proj.as_ref(), e))
 }
 
+/// [`event_json_of`] as compact JSON (no indentation): the same document in about a quarter
+/// of the bytes, for answers over the network (a replan of 50 UAVs at 10,000 threats: 2.5 MB
+/// instead of 9 MB).
+pub fn event_json_compact_of(s: &Scenario, e: &Event) -> Vec<u8> {
+    let proj = s.origin.map(Projection::new);
+    serde_json::to_vec(&event_doc(s, proj.as_ref(), e)).expect("documents serialise")
+}
+
 /// `sim.json` as bytes (pretty JSON, trailing newline).
 pub fn sim_json(r: &SimResult) -> Vec<u8> {
     let s = &r.scenario;

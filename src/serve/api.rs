@@ -290,7 +290,7 @@ pub async fn post_popup(State(st): State<Arc<AppState>>, headers: HeaderMap, b: 
                     if let (false, EventKind::Replan(r) | EventKind::Reassign { record: r, .. }) = (req.answer_threats, &mut e.kind) {
                         r.threats = Vec::new();
                     }
-                    Ok(crate::export::sim::event_json_of(&names, &e))
+                    Ok(crate::export::sim::event_json_compact_of(&names, &e))
                 }
                 None => Err(conflict()),
             };
