@@ -347,3 +347,28 @@ async fn two_clicks_in_a_row_give_the_mission_with_both_popups() {
     let sc = get_json(&app, "/api/scenario").await;
     assert_eq!(sc["popup"].as_array().unwrap().len(), n + clicks.len());
 }
+
+/// `"answer": "view"` answers the decision as `GET /api/view` then lists it (the page's form);
+/// an unknown form is refused.
+#[tokio::test]
+async fn a_popup_answered_in_the_view_form_is_the_views_event() {
+    let app = app();
+    let plan = get_json(&app, "/api/plan").await;
+    let p = ahead_on_route(&plan, "U2", 0.5);
+    let body = format!(r#"{{"position": [{}, {}], "t": 30, "answer": "view"}}"#, p[0], p[1]);
+    let (status, _, body) = send(&app, popup(&body)).await;
+    assert_eq!(status, StatusCode::OK, "{}", String::from_utf8_lossy(&body));
+    let ev: Value = serde_json::from_slice(&body).unwrap();
+    assert!(ev["routes"].as_array().unwrap().iter().all(|r| r["pieces"].as_array().is_some_and(|p| !p.is_empty())));
+    let view = get_json(&app, "/api/view").await;
+    let listed = view["events"].as_array().unwrap().iter().find(|e| e["kind"] == ev["kind"] && e["t"] == ev["t"]).expect("the decision");
+    let without_clock = |v: &Value| {
+        let mut v = v.clone();
+        v["compute_s"] = Value::Null;
+        v
+    };
+    assert_eq!(without_clock(listed), without_clock(&ev));
+    let body = format!(r#"{{"position": [{}, {}], "t": 31, "answer": "pdf"}}"#, p[0], p[1]);
+    let (status, _, _) = send(&app, popup(&body)).await;
+    assert_eq!(status, StatusCode::BAD_REQUEST);
+}

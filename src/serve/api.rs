@@ -211,6 +211,22 @@ struct PopupRequest {
     /// threats the list is most of the answer (about 1.3 MB).
     #[serde(default = "yes")]
     answer_threats: bool,
+    /// The answer's form: `"event"` (default), the decision's event as in sim.json; `"view"`,
+    /// the decision as `GET /api/view` lists its events (routes as trajectory pieces and
+    /// midpoints: what the page draws, a tenth of the bytes).
+    #[serde(default)]
+    answer: AnswerForm,
+}
+
+/// The form of `POST /api/popup`'s answer.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+enum AnswerForm {
+    /// As sim.json lists the event.
+    #[default]
+    Event,
+    /// As the view document lists it.
+    View,
 }
 
 fn yes() -> bool {
@@ -290,7 +306,10 @@ pub async fn post_popup(State(st): State<Arc<AppState>>, headers: HeaderMap, b: 
                     if let (false, EventKind::Replan(r) | EventKind::Reassign { record: r, .. }) = (req.answer_threats, &mut e.kind) {
                         r.threats = Vec::new();
                     }
-                    Ok(crate::export::sim::event_json_compact_of(&names, &e))
+                    Ok(match req.answer {
+                        AnswerForm::Event => crate::export::sim::event_json_compact_of(&names, &e),
+                        AnswerForm::View => super::view::decision_view_json(&names, &e).expect("a decision event"),
+                    })
                 }
                 None => Err(conflict()),
             };

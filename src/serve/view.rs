@@ -140,6 +140,20 @@ fn decision_event<'a>(s: &'a Scenario, t: f64, kind: &'static str, r: &'a Decisi
     }
 }
 
+/// A decision event (`replan` or `reassign`) as the view lists it (compact JSON bytes): its
+/// routes as trajectory pieces and midpoints only, what the page draws. `None` for any other
+/// event.
+pub fn decision_view_json(s: &Scenario, e: &crate::sim::Event) -> Option<Vec<u8>> {
+    let ev = match &e.kind {
+        EventKind::Replan(r) => decision_event(s, e.t, "replan", r),
+        EventKind::Reassign { record, objective } => {
+            ViewEvent { objective: objective.is_finite().then_some(*objective), ..decision_event(s, e.t, "reassign", record) }
+        }
+        _ => return None,
+    };
+    Some(serde_json::to_vec(&ev).expect("documents serialise"))
+}
+
 /// The view document of `m` (compact JSON bytes).
 pub fn view_json(m: &Mission) -> Vec<u8> {
     let sim = m.sim();

@@ -547,9 +547,9 @@
     try {
       const ev = await fetchJson('/api/popup', {
         method: 'POST', headers: { 'Content-Type': 'application/json' },
-        // The answer without its threat list (the page has it): at 10 000 threats that list is
-        // most of the answer's bytes and of its parse time.
-        body: JSON.stringify({ position: [x, y], t, answer_threats: false }),
+        // The decision in the view's form (routes as pieces, no threat list): what the page
+        // draws, a tenth of sim.json's event at 10 000 threats.
+        body: JSON.stringify({ position: [x, y], t, answer: 'view' }),
       });
       const answered = performance.now();
       applyDecision(ev, [x, y]);
