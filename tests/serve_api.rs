@@ -372,3 +372,30 @@ async fn a_popup_answered_in_the_view_form_is_the_views_event() {
     let (status, _, _) = send(&app, popup(&body)).await;
     assert_eq!(status, StatusCode::BAD_REQUEST);
 }
+
+/// `GET /api/heatmap`: `log10 J` of the t = 0 threats on the region's grid, each value that of
+/// the direct sum of Eq. 1 at its cell's centre (within the field's 1e-6).
+#[tokio::test]
+async fn the_heat_map_is_the_threat_cost_on_the_regions_grid() {
+    let app = app();
+    let h = get_json(&app, "/api/heatmap").await;
+    let s = scenario::load_str(PAPER, Format::Toml).unwrap();
+    let (cols, rows) = (h["cols"].as_u64().unwrap() as usize, h["rows"].as_u64().unwrap() as usize);
+    let values = h["log10_j"].as_array().unwrap();
+    assert_eq!(values.len(), cols * rows);
+    let r = s.region;
+    assert_eq!(h["region"], serde_json::json!([r.min.x, r.min.y, r.max.x, r.max.y]));
+    let size = r.size();
+    assert!((rows as f64 / cols as f64 - size.y / size.x).abs() < 2.0 / cols as f64);
+    for k in [0, cols - 1, cols * rows / 2 + 7, cols * rows - 1] {
+        let (c, w) = (k % cols, k / cols);
+        let p = uavcoop::geom::Vec2::new(
+            r.min.x + (c as f64 + 0.5) * size.x / cols as f64,
+            r.max.y - (w as f64 + 0.5) * size.y / rows as f64,
+        );
+        let want = uavcoop::field::threat_cost_direct(&s.threats, p).log10();
+        let got = values[k].as_f64().unwrap();
+        assert!((got - want).abs() < 1e-6, "cell {k}: {got} vs {want}");
+    }
+}
+

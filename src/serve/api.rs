@@ -150,6 +150,14 @@ pub async fn get_view(State(st): State<Arc<AppState>>) -> Result<Response, ApiEr
     Ok(json_bytes(bytes))
 }
 
+/// `GET /api/heatmap`: `log10 J` of the t = 0 threats on a grid over the region (the page's
+/// optional heat map).
+pub async fn get_heatmap(State(st): State<Arc<AppState>>) -> Result<Response, ApiError> {
+    let m = current(&st).await;
+    let bytes = blocking(move || m.heatmap_json()).await?;
+    Ok(json_bytes(bytes))
+}
+
 /// The current mission, once no pop-up's mission is being completed.
 async fn current(st: &AppState) -> Arc<Mission> {
     let _settled = st.settled().await;

@@ -61,6 +61,7 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/api/plan", get(api::get_plan))
         .route("/api/sim", get(api::get_sim))
         .route("/api/view", get(api::get_view))
+        .route("/api/heatmap", get(api::get_heatmap))
         .route("/api/popup", popup)
         .route("/api/export/geojson", get(api::get_geojson))
         .route("/api/export/qgc", get(api::get_qgc_list))

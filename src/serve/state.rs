@@ -27,6 +27,7 @@ pub struct Mission {
     plan_json: OnceLock<Arc<Vec<u8>>>,
     sim_json: OnceLock<Arc<Vec<u8>>>,
     view_json: OnceLock<Arc<Vec<u8>>>,
+    heatmap_json: OnceLock<Arc<Vec<u8>>>,
     scenario_json: OnceLock<Arc<Vec<u8>>>,
 }
 
@@ -45,6 +46,7 @@ impl Mission {
             plan_json: OnceLock::new(),
             sim_json: OnceLock::new(),
             view_json: OnceLock::new(),
+            heatmap_json: OnceLock::new(),
             scenario_json: OnceLock::new(),
         }
     }
@@ -81,6 +83,11 @@ impl Mission {
     /// `sim.json`.
     pub fn sim_json(&self) -> Arc<Vec<u8>> {
         self.sim_json.get_or_init(|| Arc::new(export::sim::sim_json(self.sim()))).clone()
+    }
+
+    /// The heat map of `J` at t = 0 ([`super::view::heatmap_json`]).
+    pub fn heatmap_json(&self) -> Arc<Vec<u8>> {
+        self.heatmap_json.get_or_init(|| Arc::new(super::view::heatmap_json(self))).clone()
     }
 
     /// The page's compact document ([`super::view`]).

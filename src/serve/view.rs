@@ -228,3 +228,37 @@ pub fn view_json(m: &Mission) -> Vec<u8> {
     };
     serde_json::to_vec(&view).expect("documents serialise")
 }
+
+/// Columns of [`heatmap_json`]'s grid (rows follow the region's aspect ratio, at most twice as
+/// many).
+pub const HEATMAP_COLS: usize = 200;
+
+/// The threat cost `J` (Eq. 1) of the scenario's known threats (t = 0) on a grid over the
+/// region, as `log10 J` (compact JSON): `{"region": [x0, y0, x1, y1], "cols", "rows",
+/// "log10_j": [...]}`, row-major from the top row (largest y) down, each value at its cell's
+/// centre (`null` where `J` = 0). Evaluated by the library's threat field (to its 1e-6 bound).
+pub fn heatmap_json(m: &Mission) -> Vec<u8> {
+    let sim = m.sim();
+    let field = &sim.initial.planner.field;
+    let r = sim.scenario.region;
+    let size = r.size();
+    let cols = HEATMAP_COLS;
+    let rows = ((cols as f64 * size.y / size.x).round() as usize).clamp(1, 2 * HEATMAP_COLS);
+    let (cw, ch) = (size.x / cols as f64, size.y / rows as f64);
+    let pts: Vec<crate::geom::Vec2> = (0..rows * cols)
+        .map(|i| crate::geom::Vec2::new(r.min.x + ((i % cols) as f64 + 0.5) * cw, r.max.y - ((i / cols) as f64 + 0.5) * ch))
+        .collect();
+    let mut j = vec![0.0; pts.len()];
+    field.costs(&pts, &mut j);
+    let log10_j: Vec<Option<f64>> = j.iter().map(|&x| (x > 0.0 && x.is_finite()).then(|| x.log10())).collect();
+    #[derive(Serialize)]
+    struct Heatmap {
+        region: [f64; 4],
+        cols: usize,
+        rows: usize,
+        log10_j: Vec<Option<f64>>,
+    }
+    let doc = Heatmap { region: [r.min.x, r.min.y, r.max.x, r.max.y], cols, rows, log10_j };
+    serde_json::to_vec(&doc).expect("documents serialise")
+}
+

@@ -133,6 +133,21 @@ def test_paper_mission(browser):
         assert page.page.evaluate("fetch('/favicon.ico').then(r => r.status)") == 200
         page.shot("paper-t0.png")
 
+        # The optional heat map of J: the map's pixels beside a threat change when it is on.
+        th = plan["scenario"]["threat"][0]["position"]
+        px, py = page.page.evaluate(f"window.uavcoop.worldToScreen({json.dumps([th[0] + 250.0, th[1]])})")
+        pixel = (f"(() => {{ const c = document.getElementById('map'); const d = window.devicePixelRatio || 1; "
+                 f"return Array.from(c.getContext('2d').getImageData(Math.round({px} * d), Math.round({py} * d), 1, 1).data); }})()")
+        before = page.page.evaluate(pixel)
+        page.page.click("#show-heat")
+        page.page.wait_for_function(
+            f"() => {{ const p = {pixel}; const b = {json.dumps(before)}; return p.some((v, k) => Math.abs(v - b[k]) > 10); }}",
+            timeout=10_000,
+        )
+        page.shot("paper-heatmap.png")
+        page.page.click("#show-heat")
+        page.page.wait_for_function(f"() => {{ const p = {pixel}; const b = {json.dumps(before)}; return p.every((v, k) => v === b[k]); }}", timeout=10_000)
+
         # Play the timeline: time advances, and UAVs move.
         start = page.page.evaluate("window.uavcoop.worldToScreen([0, 0])")
         page.page.evaluate("window.uavcoop.play(100)")

@@ -156,7 +156,8 @@
   // and camera, then copied under every frame.
   function drawBase(tri) {
     const dpr = window.devicePixelRatio || 1;
-    const key = `${camVersion}|${tri === view.triangulation ? 0 : 1}|${$('show-edges').checked}|${$('show-nofly').checked}|${api.viewVersion}`;
+    const showHeat = $('show-heat').checked && heat.version === api.viewVersion;
+    const key = `${camVersion}|${tri === view.triangulation ? 0 : 1}|${$('show-edges').checked}|${$('show-nofly').checked}|${showHeat}|${api.viewVersion}`;
     if (base.key === key) return base.canvas;
     const c = base.canvas;
     c.width = canvas.width; c.height = canvas.height;
@@ -169,6 +170,12 @@
     const [bx, by] = toScreen(g.max[0], g.min[1]);
     b.fillStyle = '#131c26';
     b.fillRect(ax, ay, bx - ax, by - ay);
+    if (showHeat) {
+      const [hx, hy] = toScreen(heat.region[0], heat.region[3]);
+      const [kx, ky] = toScreen(heat.region[2], heat.region[1]);
+      b.imageSmoothingEnabled = true;
+      b.drawImage(heat.image, hx, hy, kx - hx, ky - hy);
+    }
     const V = tri.vertices.map((v) => toScreen(v[0], v[1]));
     if ($('show-nofly').checked) {
       b.fillStyle = 'rgba(224, 82, 74, 0.28)';
@@ -203,6 +210,31 @@
     b.strokeRect(ax, ay, bx - ax, by - ay);
     base.key = key;
     return c;
+  }
+
+  // The optional heat map (GET /api/heatmap: log10 J on a grid), fetched once per mission
+  // and drawn as an image under the static layer: dark blue (low) to yellow (high), between
+  // the 5th and 99.5th percentiles of the grid.
+  const heat = { image: null, region: null, version: -1 };
+  async function loadHeat() {
+    if (heat.version === api.viewVersion) return;
+    const h = await fetchJson('/api/heatmap');
+    const finite = h.log10_j.filter((v) => v !== null).sort((a, b) => a - b);
+    const q = (f) => finite[Math.round((finite.length - 1) * f)];
+    const lo = finite.length ? q(0.05) : 0, hi = finite.length ? q(0.995) : 1;
+    const img = document.createElement('canvas');
+    img.width = h.cols; img.height = h.rows;
+    const g = img.getContext('2d');
+    const data = g.createImageData(h.cols, h.rows);
+    h.log10_j.forEach((v, k) => {
+      const u = v === null ? 0 : Math.min(1, Math.max(0, (v - lo) / Math.max(hi - lo, 1e-12)));
+      data.data[4 * k] = Math.round(20 + 235 * u);
+      data.data[4 * k + 1] = Math.round(40 + 180 * u * u);
+      data.data[4 * k + 2] = Math.round(110 * (1 - u));
+      data.data[4 * k + 3] = v === null ? 0 : Math.round(60 + 120 * u);
+    });
+    g.putImageData(data, 0, 0);
+    heat.image = img; heat.region = h.region; heat.version = api.viewVersion;
   }
 
   // Each Delaunay edge once (an interior edge borders two triangles), as vertex index pairs.
@@ -459,6 +491,7 @@
     fillPanels();
     const filled = performance.now();
     drawFrame();
+    if ($('show-heat').checked) loadHeat().then(drawFrame, (e) => message(`heat map: ${e.message}`, 'error'));
     const now = performance.now();
     api.timings.load = { fetch_ms: fetched - t0, flights_ms: built - fetched, panels_ms: filled - built, draw_ms: now - filled };
     api.timings.load_ms = now - t0;
@@ -673,6 +706,12 @@
   $('time').addEventListener('input', () => { t = Number($('time').value); drawFrame(); });
   $('timeline').addEventListener('click', (ev) => { t = (ev.offsetX / $('timeline').clientWidth) * endTime; drawFrame(); });
   for (const id of ['show-edges', 'show-nofly', 'show-waypoints']) $(id).addEventListener('change', drawFrame);
+  $('show-heat').addEventListener('change', async () => {
+    if ($('show-heat').checked) {
+      try { await loadHeat(); } catch (e) { message(`heat map: ${e.message}`, 'error'); }
+    }
+    drawFrame();
+  });
   $('fit').addEventListener('click', () => { fit(); drawFrame(); });
   window.addEventListener('resize', () => { if (view) { resize(); drawFrame(); } });
 
