@@ -124,14 +124,14 @@ pub(super) fn stretch_cached(
     (total, None)
 }
 
-/// Simulated time (s) by which [`LossScan`] advances its horizon per round: every flying UAV
+/// Simulated time (s) by which [`first_loss_scan`] advances its horizon per round: every flying UAV
 /// integrates the pieces it starts before the horizon. Past the first loss at most one round's
 /// pieces per UAV are integrated in vain (their integrals are kept for the stretch up to the
 /// loss), against the whole rest of every trajectory when each UAV was integrated to the next
 /// event at once.
 pub const LOSS_SCAN_ROUND_S: f64 = 5.0;
 
-/// One UAV's stretch for [`LossScan`]: its pieces with start arc lengths (m), the stretch's arc
+/// One UAV's stretch for [`first_loss_scan`]: its pieces with start arc lengths (m), the stretch's arc
 /// lengths `sa → sb` (m), the integral `need` of `J ds` that loses it (strength / m³), and the
 /// time map of its flight (`t = t0 + s / speed`).
 pub(super) struct ScanStretch<'a> {
@@ -143,7 +143,7 @@ pub(super) struct ScanStretch<'a> {
     pub speed: f64,
 }
 
-/// Per UAV after a [`LossScan`]: the integral of `J ds` over the pieces it integrated, the
+/// Per UAV after a [`first_loss_scan`]: the integral of `J ds` over the pieces it integrated, the
 /// arc length where it reached its need (if it did), and the integrals of the pieces it passed
 /// whole.
 pub(super) type ScanResult = (f64, Option<f64>, Vec<PieceIntegral>);
