@@ -390,7 +390,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             }, &progress)?;
             warn(cli.quiet, sim.notes());
             progress.stage("rendering");
-            let mut files = plan_files(&plan, &figures);
+            let mut files = plan_files(&plan, &figures, None).map_err(|e| cannot_write(out, e))?;
             files.extend(sim_files(&sim, &figures));
             let exports = ground::extend(&mut files, &plan, &export_flags.export, &export_flags.geo)?;
             progress.stage("writing");
@@ -413,7 +413,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             warn(cli.quiet, uavcoop::decide::route_notes(&s, &plan.decision.routes, None));
             progress.stage("rendering and writing");
             let staging = export::Staging::new(out).map_err(|e| cannot_write(out, e))?;
-            let mut files = plan_files_staged(&plan, &figures, &staging).map_err(|e| cannot_write(out, e))?;
+            let mut files = plan_files(&plan, &figures, Some(&staging)).map_err(|e| cannot_write(out, e))?;
             let from = files.len();
             let exports = ground::extend(&mut files, &plan, &export_flags.export, &export_flags.geo)?;
             for (name, bytes) in &files[from..] {
@@ -553,13 +553,29 @@ fn run(cli: &Cli) -> Result<(), Failure> {
     }
 }
 
-/// The files of a plan: plan.json and the plan's figures (paper Figs. 2, 3, 8, 9, 10).
-fn plan_files(plan: &MissionPlan, o: &FigureOptions) -> Vec<(String, Vec<u8>)> {
-    // plan.json is written while the figures render (in parallel among themselves).
-    let (json, figures) = rayon::join(|| json::to_bytes(&json::PlanDoc::new(plan)), || svg::plan_figures(plan, o));
-    let mut files = vec![("plan.json".to_owned(), json)];
-    files.extend(figures.into_iter().map(|(n, svg)| (n.to_owned(), svg.into_bytes())));
-    files
+/// The files of a plan: plan.json and the plan's figures (paper Figs. 2, 3, 8, 9, 10). With `staging`, each is staged
+/// there as soon as it is made: plan.json (the largest) goes to the disk while the figures are
+/// still rendering (in parallel among themselves).
+pub(crate) fn plan_files(
+    plan: &MissionPlan,
+    o: &FigureOptions,
+    staging: Option<&export::Staging>,
+) -> std::io::Result<Vec<(String, Vec<u8>)>> {
+    use rayon::prelude::*;
+    let stage = |name: &str, bytes: &[u8]| staging.map_or(Ok(()), |s| s.stage(name, bytes));
+    let (json, figures) = rayon::join(
+        || {
+            let json = json::to_bytes(&json::PlanDoc::new(plan));
+            stage("plan.json", &json).map(|()| json)
+        },
+        || {
+            let figures = svg::plan_figures(plan, o);
+            figures.par_iter().try_for_each(|(n, svg)| stage(n, svg.as_bytes())).map(|()| figures)
+        },
+    );
+    let mut files = vec![("plan.json".to_owned(), json?)];
+    files.extend(figures?.into_iter().map(|(n, svg)| (n.to_owned(), svg.into_bytes())));
+    Ok(files)
 }
 
 /// The files of a simulation: sim.json, tracks.csv and the replanning figure (paper Fig. 11).
@@ -581,28 +597,6 @@ fn cannot_write(out: &Path, e: std::io::Error) -> Failure {
     Failure::Input(anyhow::anyhow!("--out {}: cannot write: {e}", out.display()))
 }
 
-/// [`plan_files`], each file staged in `staging` as soon as it is made: plan.json (the largest)
-/// goes to the disk while the figures are still rendering.
-pub(crate) fn plan_files_staged(
-    plan: &MissionPlan,
-    o: &FigureOptions,
-    staging: &export::Staging,
-) -> std::io::Result<Vec<(String, Vec<u8>)>> {
-    let (json, figures) = rayon::join(
-        || {
-            let json = json::to_bytes(&json::PlanDoc::new(plan));
-            staging.stage("plan.json", &json).map(|()| json)
-        },
-        || {
-            use rayon::prelude::*;
-            let figures = svg::plan_figures(plan, o);
-            figures.par_iter().try_for_each(|(n, svg)| staging.stage(n, svg.as_bytes())).map(|()| figures)
-        },
-    );
-    let mut files = vec![("plan.json".to_owned(), json?)];
-    files.extend(figures?.into_iter().map(|(n, svg)| (n.to_owned(), svg.into_bytes())));
-    Ok(files)
-}
 
 /// Refuse an `--out` directory that cannot be one, before any work: an existing path that is
 /// not a directory (a file, `/dev/null`), or a path below one.
