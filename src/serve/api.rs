@@ -131,30 +131,29 @@ pub async fn get_scenario(State(st): State<Arc<AppState>>) -> Response {
 
 /// `GET /api/plan`: plan.json of the t = 0 plan.
 pub async fn get_plan(State(st): State<Arc<AppState>>) -> Result<Response, ApiError> {
-    let m = current(&st).await;
-    let bytes = blocking(move || m.plan_json()).await?;
-    Ok(json_bytes(bytes))
+    document(&st, Mission::plan_json).await
 }
 
 /// `GET /api/sim`: sim.json of the current mission.
 pub async fn get_sim(State(st): State<Arc<AppState>>) -> Result<Response, ApiError> {
-    let m = current(&st).await;
-    let bytes = blocking(move || m.sim_json()).await?;
-    Ok(json_bytes(bytes))
+    document(&st, Mission::sim_json).await
 }
 
 /// `GET /api/view`: the page's compact document ([`super::view`]).
 pub async fn get_view(State(st): State<Arc<AppState>>) -> Result<Response, ApiError> {
-    let m = current(&st).await;
-    let bytes = blocking(move || m.view_json()).await?;
-    Ok(json_bytes(bytes))
+    document(&st, Mission::view_json).await
 }
 
 /// `GET /api/heatmap`: `log10 J` of the t = 0 threats on a grid over the region (the page's
 /// optional heat map).
 pub async fn get_heatmap(State(st): State<Arc<AppState>>) -> Result<Response, ApiError> {
-    let m = current(&st).await;
-    let bytes = blocking(move || m.heatmap_json()).await?;
+    document(&st, Mission::heatmap_json).await
+}
+
+/// One of the current mission's documents, serialised (on first request) off the async threads.
+async fn document(st: &AppState, doc: fn(&Mission) -> Arc<Vec<u8>>) -> Result<Response, ApiError> {
+    let m = current(st).await;
+    let bytes = blocking(move || doc(&m)).await?;
     Ok(json_bytes(bytes))
 }
 
