@@ -481,6 +481,23 @@ impl ThreatField {
         total
     }
 
+    /// [`costs`](Self::costs) at the cell centres of a grid over `region`: `cols` columns and as
+    /// many rows as its aspect ratio gives, within `min_rows..=2 * cols`; row-major from the top
+    /// row (largest y) down. Returns the number of rows and the values (the heat maps of the
+    /// figures and of the workbench).
+    pub fn costs_on_grid(&self, region: &crate::scenario::Region, cols: usize, min_rows: usize) -> (usize, Vec<f64>) {
+        let size = region.size();
+        let cols = cols.max(1);
+        let rows = ((cols as f64 * size.y / size.x).round() as usize).clamp(min_rows.max(1), 2 * cols);
+        let (cw, ch) = (size.x / cols as f64, size.y / rows as f64);
+        let pts: Vec<Vec2> = (0..rows * cols)
+            .map(|i| Vec2::new(region.min.x + (i % cols) as f64 * cw + cw / 2.0, region.max.y - (i / cols) as f64 * ch - ch / 2.0))
+            .collect();
+        let mut j = vec![0.0; pts.len()];
+        self.costs(&pts, &mut j);
+        (rows, j)
+    }
+
     /// [`cost`](Self::cost) at a few nearby points (at most [`GROUP_MAX`], e.g. the nodes of
     /// one quadrature panel), to the same guarantee, with one shared traversal of the tree
     /// (module docs, "Groups of queries"), on the calling thread. A value depends on its point

@@ -241,15 +241,8 @@ pub fn heatmap_json(m: &Mission) -> Vec<u8> {
     let sim = m.sim();
     let field = &sim.initial.planner.field;
     let r = sim.scenario.region;
-    let size = r.size();
     let cols = HEATMAP_COLS;
-    let rows = ((cols as f64 * size.y / size.x).round() as usize).clamp(1, 2 * HEATMAP_COLS);
-    let (cw, ch) = (size.x / cols as f64, size.y / rows as f64);
-    let pts: Vec<crate::geom::Vec2> = (0..rows * cols)
-        .map(|i| crate::geom::Vec2::new(r.min.x + ((i % cols) as f64 + 0.5) * cw, r.max.y - ((i / cols) as f64 + 0.5) * ch))
-        .collect();
-    let mut j = vec![0.0; pts.len()];
-    field.costs(&pts, &mut j);
+    let (rows, j) = field.costs_on_grid(&r, cols, 1);
     let log10_j: Vec<Option<f64>> = j.iter().map(|&x| (x > 0.0 && x.is_finite()).then(|| x.log10())).collect();
     #[derive(Serialize)]
     struct Heatmap {

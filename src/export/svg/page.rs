@@ -295,13 +295,8 @@ impl Page {
             return;
         }
         let cols = HEAT_COLS;
-        let rows = ((cols as f64 * size.y / size.x).round() as usize).clamp(4, 2 * HEAT_COLS);
+        let (rows, j) = field.costs_on_grid(&v, cols, 4);
         let (cw, ch) = (size.x / cols as f64, size.y / rows as f64);
-        let pts: Vec<Vec2> = (0..rows * cols)
-            .map(|i| Vec2::new(v.min.x + (i % cols) as f64 * cw + cw / 2.0, v.max.y - (i / cols) as f64 * ch - ch / 2.0))
-            .collect();
-        let mut j = vec![0.0; pts.len()];
-        field.costs(&pts, &mut j);
         let logs: Vec<f64> = j.iter().map(|&x| if x > 0.0 && x.is_finite() { x.log10() } else { f64::NAN }).collect();
         let mut sorted: Vec<f64> = logs.iter().copied().filter(|x| x.is_finite()).collect();
         if sorted.is_empty() {
