@@ -217,17 +217,14 @@ pub fn path_from_tree(g: &Graph, tree: &Tree, source: u32, leaf: u32) -> Outcome
             best = Some((d, via));
         }
     };
+    let mut mids: Vec<(f64, u32, f64)> = Vec::new();
     for &(m, w) in g.neighbours(leaf) {
         if m == source {
             consider(0.0 + w, source);
+        } else if g.is_midpoint(m) && tree.dist[m as usize].is_finite() {
+            mids.push((tree.dist[m as usize], m, w));
         }
     }
-    let mut mids: Vec<(f64, u32, f64)> = g
-        .neighbours(leaf)
-        .iter()
-        .filter(|&&(m, _)| g.is_midpoint(m) && tree.dist[m as usize].is_finite())
-        .map(|&(m, w)| (tree.dist[m as usize], m, w))
-        .collect();
     mids.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     for (d, m, w) in mids {
         consider(d + w, m);
