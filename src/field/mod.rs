@@ -167,6 +167,14 @@
 //! 1M-threat benchmarks); a field built so that many centroids sit exactly on the threshold (a
 //! lattice with `no_fly_radius` tuned to it) pays `O(n)` for each of those.
 //!
+//! *Batches.* [`ThreatField::exceedance_batch`] on at least 4096 points makes the first pass in
+//! groups of nearby points, as [`ThreatField::costs`] does ("Groups of queries"): one traversal
+//! with the first pass's absolute budget decides every node for the whole group, with bounds
+//! valid at each of its points, and stops once every point's lower bound is past the stop level.
+//! Each point then has its own certified interval and is decided by the same two tests; a point
+//! they leave undecided is decided alone, by every pass as above. The answers are therefore
+//! still `D > threshold`; a bound may depend on the point's group.
+//!
 //! *Bounds for increments.* The [`Exceedance::bound`] of a "no" answer is some `U` with
 //! `D <= U <= threshold`. When a threat is appended, the new direct sum is `fl(D + term)` and
 //! rounding is monotone, so `fl(U + term)` (the term computed as [`threat_cost_direct`] does)
@@ -187,7 +195,7 @@ use rayon::prelude::*;
 use std::fmt;
 pub use tree::QueryStats;
 use kernel::Kernel;
-use tree::{Budget, GROUP, Tree};
+use tree::{Budget, GROUP, GroupBudget, Tree};
 
 /// Most points [`ThreatField::costs_group`] takes at once.
 pub const GROUP_MAX: usize = GROUP;
@@ -534,7 +542,7 @@ impl ThreatField {
                 *a = tree::Outcome::direct(side, self.side_s.len());
             }
             shared.direct_terms += g * self.side_s.len();
-            tree.eval_group(&ps[..g], eps, &mut acc[..g], &mut shared);
+            tree.eval_group(&ps[..g], GroupBudget::Fast(eps), &mut acc[..g], &mut shared);
         } else {
             // Never certified below: every point alone.
             acc.iter_mut().for_each(|a| a.err = f64::INFINITY);
@@ -572,14 +580,73 @@ impl ThreatField {
         self.par_map(points, out, |p| self.exceeds(p, threshold));
     }
 
-    /// [`exceedance`](Self::exceedance) at every point, in parallel; bits independent of the
-    /// thread count.
+    /// [`exceedance`](Self::exceedance) at every point, in parallel. The decisions are those of
+    /// [`exceeds`](Self::exceeds), always. Batches of at least 4096 points make their first pass
+    /// in groups of nearby points sharing one traversal (module docs, "Threshold decisions"), so
+    /// a bound may depend on the point's group; it never depends on the thread count.
     ///
     /// # Panics
     /// If `points` and `out` differ in length (a caller bug).
     pub fn exceedance_batch(&self, points: &[Vec2], threshold: f64, out: &mut [Exceedance]) {
         assert_eq!(points.len(), out.len(), "exceedance_batch: points and out differ in length");
-        self.par_map(points, out, |p| self.exceedance(p, threshold));
+        let grouped = match &self.tree {
+            Some(tree) if points.len() >= BATCH_SORT_MIN => self.decision_bounds(tree, threshold).map(|b| (tree, b)),
+            _ => None,
+        };
+        let Some((tree, (slack, stop))) = grouped else {
+            self.par_map(points, out, |p| self.exceedance(p, threshold));
+            return;
+        };
+        let order = morton_order(points);
+        let mut values = vec![Exceedance::default(); points.len()];
+        values.par_chunks_mut(GROUP).zip(order.par_chunks(GROUP)).with_min_len(32).for_each(|(v, idx)| {
+            let mut ps = [Vec2::ZERO; GROUP];
+            for (p, &i) in ps.iter_mut().zip(idx) {
+                *p = points[i as usize];
+            }
+            self.exceedance_group(tree, &ps[..idx.len()], threshold, (slack, stop), v);
+        });
+        for (v, &i) in values.iter().zip(&order) {
+            out[i as usize] = *v;
+        }
+    }
+
+    /// The decisions at a group of at most [`GROUP`] nearby points: a first pass shared by the
+    /// group (the budget of the first pass of [`exceedance`](Self::exceedance), stopping once
+    /// every point's lower bound decides); a point it leaves undecided (or any point, if one is
+    /// not finite) gets [`exceedance`](Self::exceedance) alone.
+    fn exceedance_group(&self, tree: &Tree, ps: &[Vec2], threshold: f64, (slack, stop): (f64, f64), out: &mut [Exceedance]) {
+        let g = ps.len().min(out.len()).min(GROUP);
+        let mut acc = [tree::Outcome::default(); GROUP];
+        let finite = ps[..g].iter().all(|p| p.is_finite());
+        if finite {
+            for (a, p) in acc.iter_mut().zip(&ps[..g]) {
+                let side = self.kernel.direct(&self.side_x, &self.side_y, &self.side_s, *p);
+                *a = tree::Outcome::direct(side, self.side_s.len());
+            }
+            let budget = GroupBudget::Absolute { eps: EXCEEDANCE_PASSES[0] * threshold, stop_above: stop };
+            tree.eval_group(&ps[..g], budget, &mut acc[..g], &mut QueryStats::default());
+        }
+        for ((p, o), a) in ps.iter().zip(out.iter_mut()).zip(&acc[..g]) {
+            let shared = if finite { decided(a, threshold, slack) } else { None };
+            *o = shared.unwrap_or_else(|| self.exceedance(*p, threshold));
+        }
+    }
+
+    /// The slack and the stop level of a threshold decision over `tree` (module docs, "Threshold
+    /// decisions"): the direct sum `D` lies within `slack` relative of the real `J`, and a running
+    /// `low` above `stop` decides "yes" whatever the number of summed nodes. `None` where only the
+    /// direct sum decides (a threshold outside the normal range, or too many threats).
+    fn decision_bounds(&self, tree: &Tree, threshold: f64) -> Option<(f64, f64)> {
+        // J (real) lies in [lo, hi] => D lies in [lo (1 - slack), hi (1 + slack)].
+        let slack = direct_rounding(self.threats.len()) + 8.0 * UNIT_ROUNDOFF;
+        if !(THRESHOLD_MIN..=THRESHOLD_MAX).contains(&threshold) || slack > 1e-3 {
+            return None;
+        }
+        // The running `low` past which `lo (1 - slack) > threshold` holds, whatever the number
+        // of summed nodes (at most every node and the side list).
+        let rho_max = tree::Outcome::sum_rounding(tree.node_count() as u32 + 1);
+        Some((slack, threshold / (1.0 - rho_max) / (1.0 - slack) * (1.0 + 8.0 * UNIT_ROUNDOFF)))
     }
 
     /// The decision of [`exceeds`](Self::exceeds) with a certified bound of the direct sum
@@ -601,35 +668,22 @@ impl ThreatField {
             let d = threat_cost_direct(&self.threats, p);
             Exceedance { exceeds: d > threshold, bound: d }
         };
-        let n = self.threats.len();
         let Some(tree) = &self.tree else {
             return (exact(&mut stats), stats);
         };
-        // J (real) lies in [lo, hi] => D lies in [lo (1 - slack), hi (1 + slack)].
-        let slack = direct_rounding(n) + 8.0 * UNIT_ROUNDOFF;
-        if !p.is_finite() || !(THRESHOLD_MIN..=THRESHOLD_MAX).contains(&threshold) || slack > 1e-3 {
+        let Some((slack, stop)) = self.decision_bounds(tree, threshold).filter(|_| p.is_finite()) else {
             stats.fallback = true;
             return (exact(&mut stats), stats);
-        }
+        };
         let side = self.kernel.direct(&self.side_x, &self.side_y, &self.side_s, p);
         if STATS {
             stats.direct_terms += self.side_s.len();
         }
         let start = tree::Outcome::direct(side, self.side_s.len());
-        // The running `low` past which `lo (1 - slack) > threshold` holds, whatever the number
-        // of summed nodes (at most every node and the side list).
-        let rho_max = tree::Outcome::sum_rounding(tree.node_count() as u32 + 1);
-        let stop = threshold / (1.0 - rho_max) / (1.0 - slack) * (1.0 + 8.0 * UNIT_ROUNDOFF);
         for eta in EXCEEDANCE_PASSES {
             let o = tree.eval(p, eta * threshold, start, Budget::Absolute, stop, &mut stats);
-            let (lo, hi, _) = o.interval();
-            let lo = lo * (1.0 - slack);
-            if lo > threshold {
-                return (Exceedance { exceeds: true, bound: lo }, stats);
-            }
-            let hi = hi * (1.0 + slack);
-            if hi <= threshold {
-                return (Exceedance { exceeds: false, bound: hi }, stats);
+            if let Some(d) = decided(&o, threshold, slack) {
+                return (d, stats);
             }
         }
         stats.fallback = true;
@@ -684,6 +738,18 @@ impl ThreatField {
     pub fn rel_tol(&self) -> f64 {
         self.rel_tol
     }
+}
+
+/// The decision a traversal's outcome certifies against `threshold`, if any: `D` (the direct
+/// sum) lies in `[lo (1 - slack), hi (1 + slack)]` (module docs, "Threshold decisions").
+fn decided(o: &tree::Outcome, threshold: f64, slack: f64) -> Option<Exceedance> {
+    let (lo, hi, _) = o.interval();
+    let lo = lo * (1.0 - slack);
+    if lo > threshold {
+        return Some(Exceedance { exceeds: true, bound: lo });
+    }
+    let hi = hi * (1.0 + slack);
+    (hi <= threshold).then_some(Exceedance { exceeds: false, bound: hi })
 }
 
 /// Batches at least this long are evaluated in Morton order.

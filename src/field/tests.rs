@@ -413,15 +413,25 @@ fn exceedance_bound_survives_an_insertion() {
     }
 }
 
+/// Batches decide in groups first (module docs, "Threshold decisions"): every decision is still
+/// the direct sum's, every bound on its right side of the direct sum, and the bits do not depend
+/// on the thread count. Thresholds: the no-fly kind, and the direct sums of some of the points
+/// themselves (exactly, and an ulp and 1e-9 either side), so that groups hold points undecided
+/// by their shared pass.
 #[test]
-fn exceedance_batch_matches_single_across_thread_counts() {
+fn exceedance_batch_is_exact_and_thread_independent() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let t = uniform(3000, 5000.0, &mut rng);
     let f = ThreatField::new(&t);
     let pts: Vec<Vec2> =
         (0..6000).map(|_| Vec2::new(rng.random_range(0.0..5000.0), rng.random_range(0.0..5000.0))).collect();
-    let th = 1.0 / 40f64.powi(4);
-    let run = |threads: usize| {
+    let direct: Vec<f64> = pts.iter().map(|p| threat_cost_direct(&t, *p)).collect();
+    let mut thresholds = vec![1.0 / 40f64.powi(4)];
+    for &d in direct.iter().step_by(1500) {
+        let up = f64::from_bits(d.to_bits() + 1);
+        thresholds.extend([d, up, d * (1.0 + 1e-9), d * (1.0 - 1e-9)]);
+    }
+    let run = |threads: usize, th: f64| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
         let mut out = vec![Exceedance::default(); pts.len()];
         let mut flags = vec![false; pts.len()];
@@ -431,14 +441,20 @@ fn exceedance_batch_matches_single_across_thread_counts() {
         });
         (out, flags)
     };
-    let ((one, f1), (two, f2)) = (run(1), run(2));
-    for (i, p) in pts.iter().enumerate() {
-        let e = f.exceedance(*p, th);
-        assert_eq!((one[i].exceeds, one[i].bound.to_bits()), (e.exceeds, e.bound.to_bits()));
-        assert_eq!((two[i].exceeds, two[i].bound.to_bits()), (e.exceeds, e.bound.to_bits()));
-        assert_eq!((f1[i], f2[i]), (e.exceeds, e.exceeds));
+    for th in thresholds {
+        let ((one, f1), (two, f2)) = (run(1, th), run(2, th));
+        for (i, &d) in direct.iter().enumerate() {
+            let e = one[i];
+            assert_eq!((e.exceeds, e.bound.to_bits()), (two[i].exceeds, two[i].bound.to_bits()));
+            assert_eq!((e.exceeds, f1[i], f2[i]), (d > th, d > th, d > th), "point {i}, threshold {th:e}, direct {d:e}");
+            if e.exceeds {
+                assert!(th < e.bound && e.bound <= d, "point {i}: {e:?}, threshold {th:e}, direct {d:e}");
+            } else {
+                assert!(d <= e.bound && e.bound <= th, "point {i}: {e:?}, threshold {th:e}, direct {d:e}");
+            }
+        }
+        assert!(one.iter().any(|e| e.exceeds) && one.iter().any(|e| !e.exceeds));
     }
-    assert!(one.iter().any(|e| e.exceeds) && one.iter().any(|e| !e.exceeds));
 }
 
 proptest! {

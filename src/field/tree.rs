@@ -84,6 +84,28 @@ pub(crate) enum Budget {
     Absolute,
 }
 
+/// How a group traversal ([`Tree::eval_group`]) shares its error budget: as [`Budget::Fast`]
+/// (with the group's smallest running `low`) or as [`Budget::Absolute`].
+#[derive(Clone, Copy, PartialEq)]
+pub(crate) enum GroupBudget {
+    /// `eps`: relative, shares `KAPPA tau^2 eps low`.
+    Fast(f64),
+    /// `eps`: absolute (units of `J`), shares `KAPPA tau^2 eps`; the traversal stops once every
+    /// point's `low` is above `stop_above`.
+    Absolute { eps: f64, stop_above: f64 },
+}
+
+impl GroupBudget {
+    /// Whether an absolute traversal may stop: every point's `low` passed `stop_above`.
+    #[inline(always)]
+    fn all_above(self, acc: &[Outcome]) -> bool {
+        match self {
+            GroupBudget::Fast(_) => false,
+            GroupBudget::Absolute { stop_above, .. } => acc.iter().all(|o| o.low > stop_above),
+        }
+    }
+}
+
 /// Heuristic share of the fast pass, per unit `tau^2` (tuned, not part of the proof).
 const KAPPA: f64 = 0.15;
 /// Heuristic share of the budget one node's rounding bound may take in the fast passes (not
@@ -367,12 +389,14 @@ impl Tree {
         o
     }
 
-    /// One fast-budget traversal shared by a group of nearby points `ps` (at most [`GROUP`]):
-    /// every node is decided once for the whole group, with bounds valid at each of its points
-    /// (module docs of [`crate::field`], "Groups of queries"). `acc[j]` enters holding the side
-    /// list's part of point `j` (est = low = that part, err = 0) and leaves with the point's
-    /// estimate, error bound and lower bound; certification (`err <= eps low`) is the caller's.
-    pub(crate) fn eval_group(&self, ps: &[Vec2], eps: f64, acc: &mut [Outcome], stats: &mut QueryStats) {
+    /// One traversal shared by a group of nearby points `ps` (at most [`GROUP`]): every node is
+    /// decided once for the whole group, with bounds valid at each of its points (module docs of
+    /// [`crate::field`], "Groups of queries"). `acc[j]` enters holding the side list's part of
+    /// point `j` (est = low = that part, err = 0) and leaves with the point's estimate, error
+    /// bound and lower bound; what they certify is the caller's to check. With
+    /// [`GroupBudget::Absolute`] the traversal stops, leaving every outcome incomplete, as soon
+    /// as every point's `low` passes `stop_above`.
+    pub(crate) fn eval_group(&self, ps: &[Vec2], budget: GroupBudget, acc: &mut [Outcome], stats: &mut QueryStats) {
         let g = ps.len().min(acc.len()).min(GROUP);
         let (ps, acc) = (&ps[..g], &mut acc[..g]);
         if g == 0 {
@@ -404,12 +428,17 @@ impl Tree {
                 let tau = rr / d_min;
                 let d2 = d_min * d_min;
                 let inv_r4 = 1.0 / (d2 * d2);
-                let low = acc.iter().map(|o| o.low).fold(f64::INFINITY, f64::min);
-                let budget = eps * low * KAPPA * tau * tau;
+                // The budget of the fast pass with the smallest running `low` of the group, or the
+                // absolute one of a threshold decision.
+                let scale = match budget {
+                    GroupBudget::Fast(eps) => eps * acc.iter().map(|o| o.low).fold(f64::INFINITY, f64::min),
+                    GroupBudget::Absolute { eps, .. } => eps,
+                };
                 // (r - R)^-4 is largest at r = d_min: one rounding bound for every point.
                 let round = expansion_rounding(count, node.strength, d_min - rr);
-                let round_ok = round <= eps * low * ROUND_SHARE;
-                if let Some((q, e)) = if round_ok { choose_order(tau, &node.weight, inv_r4, budget) } else { None } {
+                let round_ok = round <= scale * ROUND_SHARE;
+                let share = scale * KAPPA * tau * tau;
+                if let Some((q, e)) = if round_ok { choose_order(tau, &node.weight, inv_r4, share) } else { None } {
                     let ncoef = (q + 1) * (q + 2) / 2;
                     cheap_direct = count <= COEF_COST * ncoef;
                     if !cheap_direct {
@@ -437,6 +466,10 @@ impl Tree {
                             o.add_expansion(v, e + round, lower_interval);
                         }
                         stats.expansions += g;
+                        if budget.all_above(acc) {
+                            Self::stopped(acc, sp);
+                            return;
+                        }
                         continue;
                     }
                 }
@@ -449,6 +482,10 @@ impl Tree {
                     o.add_direct(v, count);
                 }
                 stats.direct_terms += g * count;
+                if budget.all_above(acc) {
+                    Self::stopped(acc, sp);
+                    return;
+                }
                 continue;
             }
             let left = i + 1;
@@ -459,6 +496,13 @@ impl Tree {
             stack[sp] = far as u32;
             stack[sp + 1] = near as u32;
             sp += 2;
+        }
+    }
+
+    /// Marks the outcomes of a group traversal stopped early (`sp` nodes left): only `low` counts.
+    fn stopped(acc: &mut [Outcome], sp: usize) {
+        if sp > 0 {
+            acc.iter_mut().for_each(|o| o.complete = false);
         }
     }
 
