@@ -15,7 +15,8 @@
 
 use crate::geom::Vec2;
 use crate::scenario::{Region, Threat};
-use spade::handles::{FixedFaceHandle, FixedVertexHandle, InnerTag};
+use rayon::prelude::*;
+use spade::handles::{FixedFaceHandle, FixedUndirectedEdgeHandle, FixedVertexHandle, InnerTag};
 use spade::{DelaunayTriangulation, HierarchyHintGenerator, Point2, PositionInTriangulation, Triangulation as _};
 
 type Dt = DelaunayTriangulation<Point2<f64>, (), (), (), HierarchyHintGenerator<f64>>;
@@ -78,23 +79,24 @@ struct Topology {
 pub const NONE: u32 = u32::MAX;
 
 impl Topology {
+    /// Reads the whole snapshot, faces and edges in parallel (the reads are independent; in
+    /// index order, as the iterators of fixed handles give them).
     fn of(dt: &Dt) -> Topology {
-        let mut t = Topology {
-            tri_vertices: Vec::with_capacity(dt.num_inner_faces()),
-            tri_edges: Vec::with_capacity(dt.num_inner_faces()),
-            edge_vertices: vec![[0; 2]; dt.num_undirected_edges()],
-            edge_tris: vec![[NONE; 2]; dt.num_undirected_edges()],
-        };
-        for (k, f) in dt.inner_faces().enumerate() {
-            debug_assert_eq!(inner_index(f.fix()), k);
-            t.tri_vertices.push(f.vertices().map(|v| v.fix().index() as u32));
-            t.tri_edges.push(f.adjacent_edges().map(|e| e.as_undirected().fix().index() as u32));
-        }
-        for e in dt.undirected_edges() {
-            let i = e.fix().index();
-            (t.edge_vertices[i], t.edge_tris[i]) = Self::edge_entry(e);
-        }
-        t
+        let faces: Vec<FixedFaceHandle<InnerTag>> = dt.fixed_inner_faces().collect();
+        debug_assert!(faces.iter().enumerate().all(|(k, &f)| inner_index(f) == k));
+        let (tri_vertices, tri_edges) = faces
+            .par_iter()
+            .with_min_len(4096)
+            .map(|&h| {
+                let f = dt.face(h);
+                (f.vertices().map(|v| v.fix().index() as u32), f.adjacent_edges().map(|e| e.as_undirected().fix().index() as u32))
+            })
+            .unzip();
+        let edges: Vec<FixedUndirectedEdgeHandle> = dt.fixed_undirected_edges().collect();
+        debug_assert!(edges.iter().enumerate().all(|(k, e)| e.index() == k));
+        let (edge_vertices, edge_tris) =
+            edges.par_iter().with_min_len(4096).map(|&h| Self::edge_entry(dt.undirected_edge(h))).unzip();
+        Topology { tri_vertices, tri_edges, edge_vertices, edge_tris }
     }
 
     /// An edge's vertices and its triangles (`NONE` second for a hull edge).
@@ -219,16 +221,23 @@ impl Triangulation {
     ///
     /// `O(n log n)` for `n` threats.
     pub fn new(region: &Region, threats: &[Threat]) -> Result<Self, TriangulationError> {
-        let mut seen = std::collections::HashSet::with_capacity(threats.len() + 4);
-        let mut points = Vec::with_capacity(threats.len() + 4);
-        for t in threats {
-            if seen.insert(key(t.position)) {
-                points.push(t.position);
+        // Distinct positions in first-occurrence order: sorted by (position, index), the first of
+        // each run of equal positions is the first occurrence.
+        let mut keyed: Vec<((u64, u64), u32)> =
+            threats.iter().enumerate().map(|(i, t)| (key(t.position), i as u32)).collect();
+        keyed.par_sort_unstable();
+        let mut first = vec![false; threats.len()];
+        for (k, w) in keyed.iter().enumerate() {
+            if k == 0 || keyed[k - 1].0 != w.0 {
+                first[w.1 as usize] = true;
             }
         }
+        let mut points: Vec<Vec2> =
+            threats.iter().zip(&first).filter(|(_, f)| **f).map(|(t, _)| t.position).collect();
         let n_threat = points.len();
+        let is_threat_position = |p: Vec2| keyed.binary_search_by(|w| w.0.cmp(&key(p))).is_ok();
         for c in region.corners() {
-            if seen.insert(key(c)) {
+            if !is_threat_position(c) && !points[n_threat..].iter().any(|&q| key(q) == key(c)) {
                 points.push(c);
             }
         }
