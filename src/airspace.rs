@@ -32,6 +32,9 @@ pub struct NoFlyIndex {
     items: Vec<u32>,
     /// Per no-fly triangle (in `items`' numbering): its triangle index, vertices and box.
     triangles: Vec<(usize, [Vec2; 3], [f64; 4])>,
+    /// Per no-fly triangle: the cell of its box's lower-left corner (x, y), for counting a
+    /// triangle that spans several cells once.
+    first_cell: Vec<(u32, u32)>,
     region: RectAirspace,
 }
 
@@ -78,9 +81,18 @@ impl NoFlyIndex {
             ny,
             offsets: vec![0; nx * ny + 1],
             items: Vec::new(),
+            first_cell: Vec::new(),
             triangles,
             region: RectAirspace { min: region.min, max: region.max },
         };
+        index.first_cell = index
+            .triangles
+            .iter()
+            .map(|(_, _, b)| {
+                let (x0, y0, _, _) = index.cell_range(b);
+                (x0 as u32, y0 as u32)
+            })
+            .collect();
         // Two passes: count, then fill (CSR).
         let mut counts = vec![0u32; nx * ny];
         for (_, _, b) in &index.triangles {
@@ -149,13 +161,13 @@ impl NoFlyIndex {
             for x in x0..=x1 {
                 let c = y * self.nx + x;
                 for &i in &self.items[self.offsets[c] as usize..self.offsets[c + 1] as usize] {
+                    let (cx0, cy0) = self.first_cell[i as usize];
+                    if (cx0 as usize).max(x0) != x || (cy0 as usize).max(y0) != y {
+                        continue; // Counted in an earlier cell of this range.
+                    }
                     let (t, v, tb) = &self.triangles[i as usize];
                     if !boxes_meet(&b, tb) || allowed.binary_search(t).is_ok() {
                         continue;
-                    }
-                    let (cx0, cy0, _, _) = self.cell_range(tb);
-                    if cx0.max(x0) != x || cy0.max(y0) != y {
-                        continue; // Counted in an earlier cell of this range.
                     }
                     if !may_meet(&shape, v) {
                         continue;
@@ -220,15 +232,19 @@ fn may_meet(shape: &Shape, v: &[Vec2; 3]) -> bool {
         return true;
     }
     let Shape::Circle(c, r) = *shape else { return true };
-    let far = v.iter().map(|p| p.dist(c)).fold(0.0, f64::max);
-    if far < r * (1.0 - MEET_MARGIN) {
+    // Squared distances against squared radii: the margin (1e-9 relative) dwarfs the rounding of
+    // the squares (a few 1e-16), so both rejections stay conservative.
+    let far2 = v.iter().map(|p| p.dist2(c)).fold(0.0, f64::max);
+    let inner = r * (1.0 - MEET_MARGIN);
+    if far2 < inner * inner {
         return false; // The triangle lies inside the circle.
     }
-    near_distance(c, v) <= r * (1.0 + MEET_MARGIN)
+    let outer = r * (1.0 + MEET_MARGIN);
+    near_distance2(c, v) <= outer * outer
 }
 
-/// Distance (m) from `p` to the triangle `v` (0 inside).
-fn near_distance(p: Vec2, v: &[Vec2; 3]) -> f64 {
+/// Squared distance (m²) from `p` to the triangle `v` (0 inside).
+fn near_distance2(p: Vec2, v: &[Vec2; 3]) -> f64 {
     use crate::geom::orient;
     let s = [orient(v[0], v[1], p), orient(v[1], v[2], p), orient(v[2], v[0], p)];
     if s.iter().all(|&x| x >= 0.0) || s.iter().all(|&x| x <= 0.0) {
@@ -239,7 +255,7 @@ fn near_distance(p: Vec2, v: &[Vec2; 3]) -> f64 {
             let (a, b) = (v[i], v[(i + 1) % 3]);
             let e = b - a;
             let t = if e.norm2() > 0.0 { ((p - a).dot(e) / e.norm2()).clamp(0.0, 1.0) } else { 0.0 };
-            p.dist(a + e * t)
+            p.dist2(a + e * t)
         })
         .fold(f64::INFINITY, f64::min)
 }
