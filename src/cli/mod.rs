@@ -358,6 +358,13 @@ fn warn(quiet: bool, notes: Vec<String>) {
     }
 }
 
+/// Leaves `value` to the end of the process instead of freeing it: the command is done and its
+/// files are in place, and freeing a large plan or simulation (millions of allocations at 100k
+/// threats) only delays the exit.
+fn leave<T>(value: T) {
+    std::mem::forget(value);
+}
+
 /// `--pattern-budget`: seconds, `>= 0` (`inf` for none).
 fn parse_budget(v: &str) -> Result<f64, String> {
     match v.parse::<f64>() {
@@ -402,6 +409,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                 ground::print_reports(&exports, &export_flags.geo, plan.timings.total);
                 print_written(out, &files);
             }
+            leave((s, plan, sim, files));
             Ok(())
         }
         Command::Plan { scenario, out, solver, budget, export_flags } => {
@@ -426,6 +434,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                 ground::print_reports(&exports, &export_flags.geo, plan.timings.total);
                 print_written(out, &files);
             }
+            leave((s, plan, files));
             Ok(())
         }
         Command::Assign { scenario, solver, budget } => {
@@ -476,6 +485,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
                 print_sim_summary(&sim);
                 print_written(out, &files);
             }
+            leave((s, sim, files));
             Ok(())
         }
         Command::Generate { uavs, targets, threats, popups, seed, size, out } => {
