@@ -148,8 +148,14 @@ impl NoFlyIndex {
 
     /// [`NoFlyIndex::no_fly_length`] with the piece's box `b` ([`piece_box`]).
     pub fn no_fly_length_boxed(&self, piece: &Piece, b: &[f64; 4], allowed: &[usize]) -> f64 {
+        self.no_fly_length_until(piece, b, allowed, f64::INFINITY).0
+    }
+
+    /// [`NoFlyIndex::no_fly_length_boxed`], stopping as soon as the sum passes `limit`:
+    /// `(length, true)`, or `(partial, false)` with `limit < partial <=` the full length.
+    pub fn no_fly_length_until(&self, piece: &Piece, b: &[f64; 4], allowed: &[usize], limit: f64) -> (f64, bool) {
         if self.triangles.is_empty() || piece.length == 0.0 {
-            return 0.0;
+            return (0.0, true);
         }
         let b = *b;
         let (x0, y0, x1, y1) = self.cell_range(&b);
@@ -173,10 +179,13 @@ impl NoFlyIndex {
                         continue;
                     }
                     total += piece.length_inside_triangle(v[0], v[1], v[2]);
+                    if total > limit {
+                        return (total, false);
+                    }
                 }
             }
         }
-        total
+        (total, true)
     }
 
     /// Length (m) of `piece` outside the region. Exact.
@@ -278,11 +287,21 @@ impl Airspace for RouteAirspace<'_> {
             .sum()
     }
     fn keep_out_length_boxed(&self, pieces: &[Piece], boxes: &[[f64; 4]]) -> f64 {
-        pieces
-            .iter()
-            .zip(boxes)
-            .map(|(p, b)| self.index.region.outside_length_boxed(p, b) + self.index.no_fly_length_boxed(p, b, self.allowed))
-            .sum()
+        self.keep_out_length_until(pieces, boxes, f64::INFINITY).0
+    }
+    fn keep_out_length_until(&self, pieces: &[Piece], boxes: &[[f64; 4]], limit: f64) -> (f64, bool) {
+        // Piece by piece, as a sum over the pieces of (outside + no-fly): stopped, the partial
+        // sums are lower bounds (every length is non-negative).
+        let mut total = 0.0;
+        for (p, b) in pieces.iter().zip(boxes) {
+            let outside = self.index.region.outside_length_boxed(p, b);
+            let (no_fly, whole) = self.index.no_fly_length_until(p, b, self.allowed, limit - total - outside);
+            total += outside + no_fly;
+            if !whole || total > limit {
+                return (total, false);
+            }
+        }
+        (total, true)
     }
 }
 
@@ -321,5 +340,46 @@ mod tests {
             let fast = index.no_fly_length(&p, &allowed);
             assert!((brute - fast).abs() <= 1e-6 * (1.0 + brute), "{brute} vs {fast}");
         }
+    }
+
+    /// A keep-out length with a limit is the full one, bit for bit, or a partial sum past the
+    /// limit and at most the full one.
+    #[test]
+    fn keep_out_with_a_limit_is_whole_or_past_it() {
+        use crate::trajectory::Airspace;
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        let region = Region { min: Vec2::new(0.0, 0.0), max: Vec2::new(3000.0, 3000.0) };
+        let threats: Vec<Threat> = (0..400)
+            .map(|_| Threat { position: Vec2::new(rng.random_range(1.0..2999.0), rng.random_range(1.0..2999.0)), strength: 1.0 })
+            .collect();
+        let tri = Triangulation::new(&region, &threats).unwrap();
+        let no_fly: Vec<bool> = (0..tri.num_triangles()).map(|_| rng.random_bool(0.4)).collect();
+        let index = NoFlyIndex::new(&tri, &no_fly, &region);
+        let air = RouteAirspace { index: &index, allowed: &[] };
+        let (mut whole, mut stopped) = (0, 0);
+        for _ in 0..300 {
+            let mut pose = Pose::new(Vec2::new(rng.random_range(-300.0..3300.0), rng.random_range(-300.0..3300.0)), rng.random_range(-3.0..3.0));
+            let pieces: Vec<Piece> = (0..3)
+                .map(|_| {
+                    let curvature = if rng.random_bool(0.4) { 0.0 } else { rng.random_range(-0.01..0.01) };
+                    let p = Piece::new(pose, rng.random_range(0.0..1500.0), curvature, Construction::Dubins(DubinsWord::Lsl));
+                    pose = p.end();
+                    p
+                })
+                .collect();
+            let boxes: Vec<[f64; 4]> = pieces.iter().map(piece_box).collect();
+            let full = air.keep_out_length_boxed(&pieces, &boxes);
+            let limit = full * rng.random_range(0.0..1.5);
+            let (got, complete) = air.keep_out_length_until(&pieces, &boxes, limit);
+            if complete {
+                assert_eq!(got.to_bits(), full.to_bits());
+                whole += 1;
+            } else {
+                assert!(limit < got && got <= full, "limit {limit}, partial {got}, full {full}");
+                stopped += 1;
+            }
+        }
+        assert!(whole > 20 && stopped > 20, "{whole} whole, {stopped} stopped");
     }
 }

@@ -238,6 +238,14 @@ pub trait Airspace: Sync {
         let _ = boxes;
         self.keep_out_length(pieces)
     }
+
+    /// [`Airspace::keep_out_length_boxed`], which may stop once the length passes `limit`:
+    /// `(length, true)` with the same bits as `keep_out_length_boxed`, or `(partial, false)` with
+    /// `limit < partial <= ` the full length.
+    fn keep_out_length_until(&self, pieces: &[Piece], boxes: &[[f64; 4]], limit: f64) -> (f64, bool) {
+        let _ = limit;
+        (self.keep_out_length_boxed(pieces, boxes), true)
+    }
 }
 
 /// Every point is permitted.
@@ -404,8 +412,10 @@ impl Builder<'_> {
         self.leg_within(a, b, skipped, crossings, Cost::ZERO, Cost::INF)
     }
 
-    /// [`Builder::leg`], `None` also when `base` plus the leg cannot be less than `bound` (decided
-    /// on the length alone before the costlier crossing and keep-out tests: keep-out only adds).
+    /// [`Builder::leg`], `None` also when `base` plus the leg cannot be less than `bound`: decided
+    /// on the length alone before the costlier crossing and keep-out tests (keep-out only adds),
+    /// and during the keep-out test as soon as the keep-out alone decides it (in dense fields
+    /// most candidate legs cross no-fly triangles, and their exact lengths inside cost most).
     fn leg_within(
         &self,
         a: Pose,
@@ -435,17 +445,28 @@ impl Builder<'_> {
         if !(Cost { keep_out: base.keep_out, length: base.length + seg.length() }).less(bound) {
             return None;
         }
+        // Past this keep-out (the leg's own), `base` plus the leg cannot be less than `bound`
+        // whatever its length: the test may stop there.
+        let limit = if bound.keep_out.is_finite() {
+            bound.keep_out.max(KEEP_OUT_EPS) + KEEP_OUT_EPS - base.keep_out
+        } else {
+            f64::INFINITY
+        };
         let tested = match entry.tested {
-            Some(t) => t,
-            None => {
-                let t = self.test(&seg, skipped, &mut memo.crossings);
+            // Known in full, or known to pass this limit.
+            Some(t) if t.is_none_or(|(c, _, _, complete)| complete || c.keep_out > limit) => t,
+            _ => {
+                let t = self.test(&seg, skipped, &mut memo.crossings, limit);
                 if let Some(e) = memo.entries.get_mut(&key) {
                     e.tested = Some(t);
                 }
                 t
             }
         };
-        let (cost, at, n) = tested?;
+        let (cost, at, n, complete) = tested?;
+        if !complete || cost.keep_out > limit {
+            return None;
+        }
         if let Some(o) = crossings {
             o.clear();
             o.extend_from_slice(&memo.crossings[at..at + n]);
@@ -456,7 +477,13 @@ impl Builder<'_> {
     /// The crossing and keep-out tests of a leg's segment: `None` if it misses a window of
     /// `skipped`; else its cost and the run of `crossings` where it appended the arc lengths of
     /// its crossings (start, count).
-    fn test(&self, seg: &Segment, skipped: std::ops::Range<usize>, crossings: &mut Vec<f64>) -> Option<(Cost, usize, usize)> {
+    fn test(
+        &self,
+        seg: &Segment,
+        skipped: std::ops::Range<usize>,
+        crossings: &mut Vec<f64>,
+        keep_out_limit: f64,
+    ) -> Option<(Cost, usize, usize, bool)> {
         let at = crossings.len();
         let pieces = seg.pieces();
         // Each piece's end and box, once: the crossing tests and the keep-out test share them.
@@ -477,8 +504,9 @@ impl Builder<'_> {
             let offset: f64 = pieces[..s.0].iter().map(|p| p.length).sum();
             crossings.push(offset + s.1);
         }
-        let cost = Cost { keep_out: self.airspace.keep_out_length_boxed(pieces, boxes), length: seg.length() };
-        Some((cost, at, crossings.len() - at))
+        let (keep_out, complete) = self.airspace.keep_out_length_until(pieces, boxes, keep_out_limit);
+        let cost = Cost { keep_out, length: seg.length() };
+        Some((cost, at, crossings.len() - at, complete))
     }
 }
 

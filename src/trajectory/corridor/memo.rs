@@ -37,12 +37,13 @@ pub(super) fn key(a: Pose, b: End, skipped: &Range<usize>) -> Key {
 }
 
 /// What is known of a leg: its Dubins segment, and once its crossing and keep-out tests ran,
-/// their outcome (`None` if it misses a skipped window; else its cost and where its crossings
-/// are stored in [`Memo::crossings`]).
+/// their outcome (`None` if it misses a skipped window; else its cost, where its crossings are
+/// stored in [`Memo::crossings`], and whether the keep-out length is complete or only a lower
+/// bound past the limit the test was given).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Entry {
     pub seg: Segment,
-    pub tested: Option<Option<(Cost, usize, usize)>>,
+    pub tested: Option<Option<(Cost, usize, usize, bool)>>,
 }
 
 /// The memo of one construction.
