@@ -259,9 +259,92 @@ pub fn incircle(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> f64 {
     robust::incircle(k(a), k(b), k(c), k(d))
 }
 
+/// Indices of `points` in the order of a space-filling curve: sorted by `key` of each point's
+/// cell in a 65536 × 65536 grid over the bounding box of the finite points ([`morton_key`],
+/// [`hilbert_key`]), ties by index, so the order is deterministic; non-finite points last, in
+/// input order. Nearby points end up near each other in the order (the field's groups of
+/// queries, the graph's node numbering).
+pub fn curve_order(points: &[Vec2], key: impl Fn(u32, u32) -> u64) -> Vec<u32> {
+    use rayon::prelude::*;
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    for p in points.iter().filter(|p| p.is_finite()) {
+        x0 = x0.min(p.x);
+        x1 = x1.max(p.x);
+        y0 = y0.min(p.y);
+        y1 = y1.max(p.y);
+    }
+    let sx = if x1 > x0 { 65535.0 / (x1 - x0) } else { 0.0 };
+    let sy = if y1 > y0 { 65535.0 / (y1 - y0) } else { 0.0 };
+    let mut keyed: Vec<(u64, u32)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            // Both keys stay below u64::MAX (32 bits), so the non-finite points sort last.
+            let k = if p.is_finite() { key(((p.x - x0) * sx) as u32, ((p.y - y0) * sy) as u32) } else { u64::MAX };
+            (k, i as u32)
+        })
+        .collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+/// Position of cell `(x, y)` (16 bits each) along the Z-order (Morton) curve: the bits
+/// interleaved.
+pub fn morton_key(x: u32, y: u32) -> u64 {
+    let spread = |v: u32| -> u64 {
+        let mut v = v as u64 & 0xffff;
+        v = (v | (v << 8)) & 0x00ff_00ff;
+        v = (v | (v << 4)) & 0x0f0f_0f0f;
+        v = (v | (v << 2)) & 0x3333_3333;
+        (v | (v << 1)) & 0x5555_5555
+    };
+    spread(x) | (spread(y) << 1)
+}
+
+/// Position of cell `(x, y)` (16 bits each) along the Hilbert curve of order 16: unlike the
+/// Z-order curve, consecutive cells are always neighbours.
+pub fn hilbert_key(x: u32, y: u32) -> u64 {
+    let (mut x, mut y) = (x & 0xffff, y & 0xffff);
+    let mut d = 0u64;
+    let mut s = 1u32 << 15;
+    while s > 0 {
+        let rx = u32::from(x & s > 0);
+        let ry = u32::from(y & s > 0);
+        d += u64::from(s) * u64::from(s) * u64::from((3 * rx) ^ ry);
+        // Rotate the quadrant so that the curve stays continuous.
+        if ry == 0 {
+            if rx == 1 {
+                x = 0xffff - x;
+                y = 0xffff - y;
+            }
+            std::mem::swap(&mut x, &mut y);
+        }
+        s >>= 1;
+    }
+    d
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn hilbert_keys_walk_the_grid_cell_by_cell() {
+        // The curve starts at the origin and fills every 2^k square there before leaving it: the
+        // 256 x 256 cells at the origin take the keys 0..65536, each a step from the previous.
+        let mut at = vec![(u32::MAX, u32::MAX); 1 << 16];
+        for x in 0..256 {
+            for y in 0..256 {
+                let d = hilbert_key(x, y) as usize;
+                assert!(d < at.len() && at[d].0 == u32::MAX, "key {d} of ({x}, {y})");
+                at[d] = (x, y);
+            }
+        }
+        for w in at.windows(2) {
+            assert_eq!(w[0].0.abs_diff(w[1].0) + w[0].1.abs_diff(w[1].1), 1, "{:?} -> {:?}", w[0], w[1]);
+        }
+        assert_eq!(hilbert_key(0xffff, 0), u64::from(u32::MAX), "the curve ends at the far corner of its side");
+    }
 
     #[test]
     fn wrap_angle_range() {

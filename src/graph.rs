@@ -153,48 +153,6 @@ impl FieldValues {
     }
 }
 
-/// Indices of `points` sorted along a Hilbert curve over their bounding box (16 bits per axis;
-/// ties by index, so the order is deterministic).
-fn hilbert_order(points: &[Vec2]) -> Vec<u32> {
-    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
-    for p in points {
-        x0 = x0.min(p.x);
-        x1 = x1.max(p.x);
-        y0 = y0.min(p.y);
-        y1 = y1.max(p.y);
-    }
-    let sx = if x1 > x0 { 65535.0 / (x1 - x0) } else { 0.0 };
-    let sy = if y1 > y0 { 65535.0 / (y1 - y0) } else { 0.0 };
-    let mut keyed: Vec<(u32, u32)> = points
-        .iter()
-        .enumerate()
-        .map(|(i, p)| (hilbert_key(((p.x - x0) * sx) as u32, ((p.y - y0) * sy) as u32), i as u32))
-        .collect();
-    keyed.sort_unstable();
-    keyed.into_iter().map(|(_, i)| i).collect()
-}
-
-/// Position of cell `(x, y)` (16 bits each) along the Hilbert curve of order 16.
-fn hilbert_key(mut x: u32, mut y: u32) -> u32 {
-    let mut d = 0u32;
-    let mut s = 1u32 << 15;
-    while s > 0 {
-        let rx = u32::from(x & s > 0);
-        let ry = u32::from(y & s > 0);
-        d += s * s * ((3 * rx) ^ ry);
-        // Rotate the quadrant so that the curve stays continuous.
-        if ry == 0 {
-            if rx == 1 {
-                x = 0xffff - x;
-                y = 0xffff - y;
-            }
-            std::mem::swap(&mut x, &mut y);
-        }
-        s >>= 1;
-    }
-    d
-}
-
 impl Graph {
     /// Build the graph of SPEC §3 over `tri`, with threat costs from `field`.
     pub fn build(
@@ -261,7 +219,7 @@ impl Graph {
         // Midpoints numbered along a Hilbert curve, so that a search's frontier touches nearby
         // memory (the searches are bound by memory latency). `order[k]`: the k-th midpoint's
         // rank in edge order.
-        let order = hilbert_order(&positions);
+        let order = crate::geom::curve_order(&positions, crate::geom::hilbert_key);
         let in_edge_order = std::mem::take(&mut positions);
         positions = order.iter().map(|&k| in_edge_order[k as usize]).collect();
         midpoint_edge = order.iter().map(|&k| midpoint_edge[k as usize]).collect();
@@ -275,14 +233,11 @@ impl Graph {
         let (midpoint_j, no_fly, centroid_bound) = match known {
             Some(k) => (k.midpoint_j.clone(), k.no_fly.clone(), k.centroid_bound.clone()),
             None => {
-                let mut midpoint_j = vec![0.0; n_mid];
                 let clock = std::time::Instant::now();
                 // In edge order (the batch's order decides its groups, so its last bits).
                 let mut j_edge = vec![0.0; n_mid];
                 field.costs(&in_edge_order, &mut j_edge);
-                for (k, &o) in order.iter().enumerate() {
-                    midpoint_j[k] = j_edge[o as usize];
-                }
+                let midpoint_j: Vec<f64> = order.iter().map(|&o| j_edge[o as usize]).collect();
                 field_s += clock.elapsed().as_secs_f64();
                 let (no_fly, centroid_bound) = if params.no_fly_radius > 0.0 {
                     let centroids: Vec<Vec2> = (0..n_tri).map(|t| tri.centroid(t)).collect();
@@ -542,24 +497,6 @@ mod tests {
         // All 8 midpoints, plus the target (which lies on the south side, in a shared triangle).
         assert_eq!(from_start, 9);
         assert_eq!(g.target_triangles[0].len(), 1);
-    }
-
-    #[test]
-    fn hilbert_keys_walk_the_grid_cell_by_cell() {
-        // The curve starts at the origin and fills every 2^k square there before leaving it: the
-        // 256 x 256 cells at the origin take the keys 0..65536, each a step from the previous.
-        let mut at = vec![(u32::MAX, u32::MAX); 1 << 16];
-        for x in 0..256 {
-            for y in 0..256 {
-                let d = hilbert_key(x, y) as usize;
-                assert!(d < at.len() && at[d].0 == u32::MAX, "key {d} of ({x}, {y})");
-                at[d] = (x, y);
-            }
-        }
-        for w in at.windows(2) {
-            assert_eq!(w[0].0.abs_diff(w[1].0) + w[0].1.abs_diff(w[1].1), 1, "{:?} -> {:?}", w[0], w[1]);
-        }
-        assert_eq!(hilbert_key(0xffff, 0), u32::MAX, "the curve ends at the far corner of its side");
     }
 
     #[test]

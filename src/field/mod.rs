@@ -755,41 +755,10 @@ fn decided(o: &tree::Outcome, threshold: f64, slack: f64) -> Option<Exceedance> 
 /// Batches at least this long are evaluated in Morton order.
 const BATCH_SORT_MIN: usize = 4096;
 
-/// Indices of `points` sorted along a Z-order curve over their bounding box (non-finite points
-/// last, in input order).
+/// Indices of `points` along a Z-order curve over their bounding box (non-finite points last,
+/// in input order).
 fn morton_order(points: &[Vec2]) -> Vec<u32> {
-    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
-    for p in points.iter().filter(|p| p.is_finite()) {
-        x0 = x0.min(p.x);
-        x1 = x1.max(p.x);
-        y0 = y0.min(p.y);
-        y1 = y1.max(p.y);
-    }
-    let sx = if x1 > x0 { 65535.0 / (x1 - x0) } else { 0.0 };
-    let sy = if y1 > y0 { 65535.0 / (y1 - y0) } else { 0.0 };
-    let spread = |v: u32| -> u64 {
-        let mut v = v as u64 & 0xffff;
-        v = (v | (v << 8)) & 0x00ff_00ff;
-        v = (v | (v << 4)) & 0x0f0f_0f0f;
-        v = (v | (v << 2)) & 0x3333_3333;
-        (v | (v << 1)) & 0x5555_5555
-    };
-    let mut keyed: Vec<(u64, u32)> = points
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            let key = if p.is_finite() {
-                let gx = ((p.x - x0) * sx) as u32;
-                let gy = ((p.y - y0) * sy) as u32;
-                spread(gx) | (spread(gy) << 1)
-            } else {
-                u64::MAX
-            };
-            (key, i as u32)
-        })
-        .collect();
-    keyed.par_sort_unstable();
-    keyed.into_iter().map(|(_, i)| i).collect()
+    crate::geom::curve_order(points, crate::geom::morton_key)
 }
 
 #[cfg(test)]
