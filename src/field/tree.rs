@@ -96,13 +96,18 @@ pub(crate) enum GroupBudget {
 }
 
 impl GroupBudget {
-    /// Whether an absolute traversal may stop: every point's `low` passed `stop_above`.
+    /// Whether an absolute traversal stops here, every point's `low` past `stop_above`; if so,
+    /// with `sp` nodes left unvisited, the outcomes are marked incomplete (only `low` counts).
     #[inline(always)]
-    fn all_above(self, acc: &[Outcome]) -> bool {
-        match self {
-            GroupBudget::Fast(_) => false,
-            GroupBudget::Absolute { stop_above, .. } => acc.iter().all(|o| o.low > stop_above),
+    fn stops(self, acc: &mut [Outcome], sp: usize) -> bool {
+        let GroupBudget::Absolute { stop_above, .. } = self else { return false };
+        if !acc.iter().all(|o| o.low > stop_above) {
+            return false;
         }
+        if sp > 0 {
+            acc.iter_mut().for_each(|o| o.complete = false);
+        }
+        true
     }
 }
 
@@ -466,8 +471,7 @@ impl Tree {
                             o.add_expansion(v, e + round, lower_interval);
                         }
                         stats.expansions += g;
-                        if budget.all_above(acc) {
-                            Self::stopped(acc, sp);
+                        if budget.stops(acc, sp) {
                             return;
                         }
                         continue;
@@ -482,8 +486,7 @@ impl Tree {
                     o.add_direct(v, count);
                 }
                 stats.direct_terms += g * count;
-                if budget.all_above(acc) {
-                    Self::stopped(acc, sp);
+                if budget.stops(acc, sp) {
                     return;
                 }
                 continue;
@@ -496,13 +499,6 @@ impl Tree {
             stack[sp] = far as u32;
             stack[sp + 1] = near as u32;
             sp += 2;
-        }
-    }
-
-    /// Marks the outcomes of a group traversal stopped early (`sp` nodes left): only `low` counts.
-    fn stopped(acc: &mut [Outcome], sp: usize) {
-        if sp > 0 {
-            acc.iter_mut().for_each(|o| o.complete = false);
         }
     }
 
