@@ -313,18 +313,26 @@ mod tests {
     use crate::trajectory::Construction;
     use crate::trajectory::DubinsWord;
 
+    /// `n` random threats 1 m or more inside `[0, w] × [0, h]`, their triangulation, each
+    /// triangle no-fly with probability `p`, and the index of those.
+    fn random_index(rng: &mut rand_chacha::ChaCha8Rng, w: f64, h: f64, n: usize, p: f64) -> (Triangulation, Vec<bool>, NoFlyIndex) {
+        use rand::Rng;
+        let region = Region { min: Vec2::new(0.0, 0.0), max: Vec2::new(w, h) };
+        let threats: Vec<Threat> = (0..n)
+            .map(|_| Threat { position: Vec2::new(rng.random_range(1.0..w - 1.0), rng.random_range(1.0..h - 1.0)), strength: 1.0 })
+            .collect();
+        let tri = Triangulation::new(&region, &threats).unwrap();
+        let no_fly: Vec<bool> = (0..tri.num_triangles()).map(|_| rng.random_bool(p)).collect();
+        let index = NoFlyIndex::new(&tri, &no_fly, &region);
+        (tri, no_fly, index)
+    }
+
     /// The index gives the same no-fly length as summing every no-fly triangle.
     #[test]
     fn index_matches_all_triangles() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let region = Region { min: Vec2::new(0.0, 0.0), max: Vec2::new(5000.0, 4000.0) };
-        let threats: Vec<Threat> = (0..200)
-            .map(|_| Threat { position: Vec2::new(rng.random_range(1.0..4999.0), rng.random_range(1.0..3999.0)), strength: 1.0 })
-            .collect();
-        let tri = Triangulation::new(&region, &threats).unwrap();
-        let no_fly: Vec<bool> = (0..tri.num_triangles()).map(|_| rng.random_bool(0.3)).collect();
-        let index = NoFlyIndex::new(&tri, &no_fly, &region);
+        let (tri, no_fly, index) = random_index(&mut rng, 5000.0, 4000.0, 200, 0.3);
         for _ in 0..300 {
             let start = Pose::new(Vec2::new(rng.random_range(-500.0..5500.0), rng.random_range(-500.0..4500.0)), rng.random_range(-3.0..3.0));
             let curvature = if rng.random_bool(0.3) { 0.0 } else { rng.random_range(-0.01..0.01) };
@@ -349,13 +357,7 @@ mod tests {
         use crate::trajectory::Airspace;
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
-        let region = Region { min: Vec2::new(0.0, 0.0), max: Vec2::new(3000.0, 3000.0) };
-        let threats: Vec<Threat> = (0..400)
-            .map(|_| Threat { position: Vec2::new(rng.random_range(1.0..2999.0), rng.random_range(1.0..2999.0)), strength: 1.0 })
-            .collect();
-        let tri = Triangulation::new(&region, &threats).unwrap();
-        let no_fly: Vec<bool> = (0..tri.num_triangles()).map(|_| rng.random_bool(0.4)).collect();
-        let index = NoFlyIndex::new(&tri, &no_fly, &region);
+        let (_, _, index) = random_index(&mut rng, 3000.0, 3000.0, 400, 0.4);
         let air = RouteAirspace { index: &index, allowed: &[] };
         let (mut whole, mut stopped) = (0, 0);
         for _ in 0..300 {
