@@ -243,3 +243,32 @@ fn attrition_fields_are_validated_with_field_and_line() {
     let json = String::from_utf8(uavcoop::export::json::to_bytes(&s)).unwrap();
     assert_eq!(load_str(&json, Format::Json).unwrap().attrition, s.attrition);
 }
+
+#[test]
+fn runs_taking_the_baselines_integrals_equal_runs_from_scratch() {
+    // A generated mission whose replans after losses repeat pieces of the baseline's flights:
+    // runs take those integrals from the baseline (counted) and still equal `simulate`.
+    let p = uavcoop::generate::GenerateParams { seed: 3, threats: 400, uavs: 8, targets: 3, ..Default::default() };
+    let mut s = uavcoop::generate::generate(&p).unwrap();
+    s.simulation.reassign = uavcoop::scenario::Reassign::All;
+    let lossless = simulate(&s, &SimOptions::default()).unwrap();
+    let mut exposures = lossless.summary.exposure.clone();
+    exposures.sort_by(f64::total_cmp);
+    // About half the UAVs lost: survival exp(−kappa · exposure) of the median flight is 1/2.
+    let kappa = std::f64::consts::LN_2 / exposures[exposures.len() / 2];
+    s.attrition = Some(uavcoop::scenario::Attrition { kappa, p_kill: 1.0, seed: 0 });
+    let b = Batch::new(&s, spec(8, &[Policy::Eq3], &[])).unwrap();
+    let records = b.run_range(0..b.len()).unwrap();
+    assert!(b.integrals_taken() > 0, "no run took an integral from the baseline");
+    let mut lost = 0;
+    for r in &records {
+        let mut one = s.clone();
+        one.attrition = Some(uavcoop::scenario::Attrition { seed: r.seed, ..s.attrition.unwrap() });
+        let sm = simulate(&one, &SimOptions::default()).unwrap().summary;
+        assert_eq!(r.end_time.to_bits(), sm.end_time.to_bits(), "{r:?}");
+        assert_eq!(r.exposure_total.to_bits(), sm.exposure.iter().sum::<f64>().to_bits(), "{r:?}");
+        assert_eq!(r.uavs_lost as usize, sm.fate.iter().filter(|&&f| f == UavFate::Lost).count());
+        lost += r.uavs_lost;
+    }
+    assert!(lost > 0, "the test must see losses");
+}

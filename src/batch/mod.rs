@@ -424,6 +424,12 @@ impl Batch {
         Ok(Batch { spec, points, cells, baselines, n_uavs: scenario.uavs.len() })
     }
 
+    /// How many exposure integrals the runs so far took from their baselines instead of
+    /// computing them ([`Baseline::integrals_taken`]; a diagnostic).
+    pub fn integrals_taken(&self) -> u64 {
+        self.baselines.iter().map(Baseline::integrals_taken).sum()
+    }
+
     /// The spec.
     pub fn spec(&self) -> &BatchSpec {
         &self.spec

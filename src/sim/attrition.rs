@@ -34,6 +34,13 @@
 //! the replans and reassignments they cause are real. A run whose draws cause no deviation at
 //! all is the baseline's outcome itself. The result is the same, bit for bit, as simulating the
 //! run from t = 0 (tested).
+//!
+//! Every exposure integral the baseline computed is kept by piece and bounds ([`PieceMemo`]):
+//! a run's first stretch repeats the baseline's, and its flights planned after a loss often end
+//! with pieces of the baseline's flights bit for bit, so a run takes these integrals instead of
+//! computing them (about a fifth of a run's time on the 10,000-threat batch benchmark). An
+//! integral is a function of the piece, its bounds and the field alone, so the bits are those
+//! of computing it.
 
 use super::exposure::piece_exposure;
 use super::{EventKind, Sim, SimError, SimOptions, Summary};
@@ -43,6 +50,7 @@ use crate::scenario::{Attrition, Scenario};
 use crate::trajectory::Piece;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::collections::HashMap;
 use std::sync::Arc;
 
 /// Arc-length tolerance of a loss point (m): the root is bracketed to this width (about
@@ -84,17 +92,20 @@ impl Draws {
 /// stopping where it reaches `need` (strength / m³): `(integral, None)` when it stays below,
 /// `(need, Some(s))` with the arc length `s` where it reaches it.
 pub fn stretch(field: &ThreatField, pieces: &[(f64, Piece)], sa: f64, sb: f64, need: f64) -> (f64, Option<f64>) {
-    stretch_cached(field, pieces, sa, sb, need, &[], None)
+    stretch_cached(field, None, pieces, sa, sb, need, &[], None)
 }
 
 /// One piece's integral over a stretch: `(piece index, lo, hi, ∫_lo^hi J ds)`.
 pub(super) type PieceIntegral = (usize, f64, f64, f64);
 
-/// [`stretch`], taking the integrals of `known` pieces (same index and bounds) instead of
-/// computing them again, and keeping in `keep` those of the pieces passed whole. A piece's
-/// integral is a function of the piece and its bounds alone, so the result is the same bits.
+/// [`stretch`], taking the integrals of `known` pieces (same index and bounds) or of pieces in
+/// `memo` instead of computing them again, and keeping in `keep` those of the pieces passed
+/// whole. A piece's integral is a function of the piece, its bounds and the field alone, so the
+/// result is the same bits.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn stretch_cached(
     field: &ThreatField,
+    memo: Option<MemoRef<'_>>,
     pieces: &[(f64, Piece)],
     sa: f64,
     sb: f64,
@@ -108,10 +119,7 @@ pub(super) fn stretch_cached(
         if !(hi > lo) {
             continue;
         }
-        let inc = match known.iter().find(|p| p.0 == k && p.1 == lo && p.2 == hi) {
-            Some(p) => p.3,
-            None => piece_exposure(field, g, lo, hi),
-        };
+        let inc = integral_of(field, memo, known, k, g, lo, hi);
         if need.is_finite() && total + inc >= need {
             let s = loss_point(field, g, lo, hi, need - total);
             return (need, Some(o + s));
@@ -124,6 +132,90 @@ pub(super) fn stretch_cached(
     (total, None)
 }
 
+/// The integral of piece `k` over `lo..hi` among `known` (ascending by piece index, as
+/// [`stretch_cached`] and [`first_loss_scan`] keep them), if it is there with these bounds.
+#[inline]
+fn known_integral(known: &[PieceIntegral], k: usize, lo: f64, hi: f64) -> Option<f64> {
+    let at = known.partition_point(|p| p.0 < k);
+    known[at..].iter().take_while(|p| p.0 == k).find(|p| p.1 == lo && p.2 == hi).map(|p| p.3)
+}
+
+/// `∫_lo^hi J ds` along piece `k` (`g`): from `known` or `memo` when there, else computed.
+#[inline]
+fn integral_of(field: &ThreatField, memo: Option<MemoRef<'_>>, known: &[PieceIntegral], k: usize, g: &Piece, lo: f64, hi: f64) -> f64 {
+    if let Some(v) = known_integral(known, k, lo, hi) {
+        return v;
+    }
+    if let Some(m) = memo
+        && let Some(&v) = m.table.get(&piece_key(g, lo, hi))
+    {
+        m.taken.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        return v;
+    }
+    piece_exposure(field, g, lo, hi)
+}
+
+/// A [`PieceMemo`]'s table of one field state, with the memo's counter.
+#[derive(Clone, Copy)]
+pub(super) struct MemoRef<'a> {
+    table: &'a MemoTable,
+    taken: &'a std::sync::atomic::AtomicU64,
+}
+
+/// A piece's geometry and integration bounds, bit for bit: what its integral depends on
+/// besides the field.
+pub(super) type PieceKey = [u64; 7];
+
+/// The [`PieceKey`] of piece `g` over `lo..hi`.
+#[inline]
+fn piece_key(g: &Piece, lo: f64, hi: f64) -> PieceKey {
+    [g.start.x, g.start.y, g.heading, g.length, g.curvature, lo, hi].map(f64::to_bits)
+}
+
+/// Integrals by piece, under one field state.
+type MemoTable = HashMap<PieceKey, f64>;
+
+/// The exposure integrals a [`Baseline`] computed, by piece and bounds, per field state (the
+/// pop-ups known, in the order they became known: the field is a function of that sequence).
+/// A run's flights after a decision often repeat the baseline's pieces bit for bit (a corridor
+/// trajectory planned again from further along the same corridor ends with the same pieces), so
+/// its loss search and its stretches take these instead of integrating them again.
+#[derive(Default)]
+pub(super) struct PieceMemo {
+    states: Vec<(Vec<crate::scenario::Threat>, MemoTable)>,
+    /// Integrals taken from the memo so far (by any run; a diagnostic).
+    taken: std::sync::atomic::AtomicU64,
+}
+
+impl PieceMemo {
+    /// The table of `field`, the field of a simulation of `s`, if there is one: that of the same
+    /// pop-ups, known in the same order.
+    pub(super) fn table(&self, field: &ThreatField, s: &Scenario) -> Option<MemoRef<'_>> {
+        let popups = &field.threats()[s.threats.len()..];
+        let (_, table) = self.states.iter().find(|(p, _)| p[..] == *popups)?;
+        Some(MemoRef { table, taken: &self.taken })
+    }
+
+    /// Keep the integrals `flown` (per UAV) of the flights of `sim` under its field.
+    fn keep(&mut self, sim: &Sim, flown: &[Vec<PieceIntegral>]) {
+        let popups = &sim.planner.field.threats()[sim.s.threats.len()..];
+        let at = match self.states.iter().position(|(p, _)| p[..] == *popups) {
+            Some(at) => at,
+            None => {
+                self.states.push((popups.to_vec(), MemoTable::new()));
+                self.states.len() - 1
+            }
+        };
+        let table = &mut self.states[at].1;
+        for (u, integrals) in sim.uavs.iter().zip(flown) {
+            let Some(f) = u.flight.as_ref() else { continue };
+            for &(k, lo, hi, v) in integrals {
+                table.insert(piece_key(&f.pieces[k].1, lo, hi), v);
+            }
+        }
+    }
+}
+
 /// Simulated time (s) by which [`first_loss_scan`] advances its horizon per round: every flying UAV
 /// integrates the pieces it starts before the horizon. Past the first loss at most one round's
 /// pieces per UAV are integrated in vain (their integrals are kept for the stretch up to the
@@ -133,9 +225,11 @@ pub const LOSS_SCAN_ROUND_S: f64 = 5.0;
 
 /// One UAV's stretch for [`first_loss_scan`]: its pieces with start arc lengths (m), the stretch's arc
 /// lengths `sa → sb` (m), the integral `need` of `J ds` that loses it (strength / m³), and the
-/// time map of its flight (`t = t0 + s / speed`).
+/// time map of its flight (`t = t0 + s / speed`); `known` holds integrals of its pieces over
+/// this stretch computed before (as [`stretch_cached`] takes them).
 pub(super) struct ScanStretch<'a> {
     pub pieces: &'a [(f64, Piece)],
+    pub known: &'a [PieceIntegral],
     pub sa: f64,
     pub sb: f64,
     pub need: f64,
@@ -151,10 +245,12 @@ pub(super) type ScanResult = (f64, Option<f64>, Vec<PieceIntegral>);
 /// The first loss among several UAVs' stretches, integrating them forward in simulated time
 /// together (rounds of [`LOSS_SCAN_ROUND_S`]) and stopping once no piece not yet integrated can
 /// start before the earliest loss found. Each UAV's pieces are integrated in their order with
-/// the arithmetic of [`stretch_cached`], so its integrals and loss point are the same bits; a
+/// the arithmetic of [`stretch_cached`] (its `known` integrals taken, not computed again), so its
+/// integrals and loss point are the same bits; a
 /// UAV stopped early simply has fewer pieces integrated. Without a loss every stretch is
-/// integrated whole. `None` entries (UAVs not flying) get `(0, None, [])`.
-pub(super) fn first_loss_scan(field: &ThreatField, stretches: &[Option<ScanStretch<'_>>]) -> Vec<ScanResult> {
+/// integrated whole. `None` entries (UAVs not flying) get `(0, None, [])`. Integrals in `memo`
+/// are taken, not computed.
+pub(super) fn first_loss_scan(field: &ThreatField, memo: Option<MemoRef<'_>>, stretches: &[Option<ScanStretch<'_>>]) -> Vec<ScanResult> {
     use rayon::prelude::*;
     /// One UAV's progress: next piece, running total, loss arc length, kept integrals.
     struct Cursor {
@@ -209,7 +305,7 @@ pub(super) fn first_loss_scan(field: &ThreatField, stretches: &[Option<ScanStret
                     break;
                 }
                 let g = &st.pieces[k].1;
-                let inc = piece_exposure(field, g, lo, hi);
+                let inc = integral_of(field, memo, st.known, k, g, lo, hi);
                 if st.need.is_finite() && c.total + inc >= st.need {
                     let s = loss_point(field, g, lo, hi, st.need - c.total);
                     c.total = st.need;
@@ -271,6 +367,20 @@ struct Checkpoint {
     sim: Sim,
     /// Time of the state (s).
     t: f64,
+    /// Per UAV: the exposure integrals of the pieces the baseline flew in its next step. A run
+    /// resumed here flies the same flights until its first deviation, so its loss search finds
+    /// these pieces with the same bounds and takes them instead of integrating them again.
+    next_pieces: Vec<Vec<super::attrition::PieceIntegral>>,
+}
+
+impl Checkpoint {
+    /// The state of `sim` (without the integrals it keeps of its last stretch).
+    fn of(sim: &mut Sim) -> Checkpoint {
+        let flown = sim.flown_pieces.take();
+        let copy = sim.clone();
+        sim.flown_pieces = flown;
+        Checkpoint { t: copy.t, sim: copy, next_pieces: Vec::new() }
+    }
 }
 
 /// A mission without attrition, simulated once, with its state after every batch of events:
@@ -283,6 +393,8 @@ pub struct Baseline {
     end_exposure: Vec<f64>,
     /// The baseline's outcome.
     end: Summary,
+    /// Every exposure integral the baseline computed.
+    memo: Arc<PieceMemo>,
 }
 
 impl Baseline {
@@ -291,12 +403,19 @@ impl Baseline {
     pub fn new(s: Arc<Scenario>, opts: &SimOptions, initial: MissionPlan) -> Result<Self, SimError> {
         let n = s.uavs.len();
         let mut sim = Sim::from_plan(s, opts, initial, None);
-        let mut checkpoints = vec![Checkpoint { sim: sim.clone(), t: 0.0 }];
+        sim.flown_pieces = Some(Vec::new());
+        let mut checkpoints = vec![Checkpoint::of(&mut sim)];
+        let mut memo = PieceMemo::default();
         let status = loop {
-            if let Some(status) = sim.step()? {
+            let done = sim.step()?;
+            let last = checkpoints.last_mut().expect("the start is kept");
+            last.next_pieces = sim.flown_pieces.replace(Vec::new()).unwrap_or_default();
+            // The step flew the flights of the state before it, under its field.
+            memo.keep(&last.sim, &last.next_pieces);
+            if let Some(status) = done {
                 break status;
             }
-            checkpoints.push(Checkpoint { sim: sim.clone(), t: sim.t });
+            checkpoints.push(Checkpoint::of(&mut sim));
         };
         let end = sim.finish(status);
         let mut strike_t = vec![f64::INFINITY; n];
@@ -306,12 +425,18 @@ impl Baseline {
             }
         }
         let end_exposure = end.exposure.clone();
-        Ok(Baseline { checkpoints, strike_t, end_exposure, end })
+        Ok(Baseline { checkpoints, strike_t, end_exposure, end, memo: Arc::new(memo) })
     }
 
     /// The outcome of the baseline itself (no losses, every strike a hit).
     pub fn outcome(&self) -> &Summary {
         &self.end
+    }
+
+    /// How many exposure integrals the runs so far took from the baseline's instead of
+    /// computing them (a diagnostic: it depends on which runs were made).
+    pub fn integrals_taken(&self) -> u64 {
+        self.memo.taken.load(std::sync::atomic::Ordering::Relaxed)
     }
 
     /// Whether a run with `draws` is still the baseline at a state of exposures `exposure` at
@@ -331,8 +456,13 @@ impl Baseline {
         let shared = self
             .checkpoints
             .partition_point(|c| self.unchanged(&draws, c.sim.uavs.iter().map(|u| u.exposure), c.t));
-        let mut sim = self.checkpoints[shared.saturating_sub(1)].sim.clone();
+        let c = &self.checkpoints[shared.saturating_sub(1)];
+        let mut sim = c.sim.clone();
         sim.draws = Some(draws);
+        sim.memo = Some(self.memo.clone());
+        if c.next_pieces.len() == sim.uavs.len() {
+            sim.pending = Some(super::Pending::Pieces { t0: sim.t, pieces: c.next_pieces.clone() });
+        }
         let status = loop {
             if let Some(status) = sim.step()? {
                 break status;
@@ -417,10 +547,10 @@ mod tests {
                 .iter()
                 .zip(&speeds)
                 .zip(&needs)
-                .map(|((t, &speed), &need)| Some(ScanStretch { pieces: t, sa: 120.0, sb: 9900.0, need, t0: -3.0, speed }))
+                .map(|((t, &speed), &need)| Some(ScanStretch { pieces: t, known: &[], sa: 120.0, sb: 9900.0, need, t0: -3.0, speed }))
                 .chain(std::iter::once(None))
                 .collect();
-            let scanned = first_loss_scan(&field, &stretches);
+            let scanned = first_loss_scan(&field, None, &stretches);
             assert_eq!(scanned.len(), 4);
             assert_eq!(scanned[3], (0.0, None, Vec::new()));
             let time = |i: usize, s: f64| -3.0 + s / speeds[i];

@@ -568,6 +568,8 @@ struct Sim {
     /// When `Some`, [`Sim::advance`] leaves here per UAV the integrals of the pieces of its last
     /// stretch, for a resumed run to reuse ([`resume`]).
     flown_pieces: Option<Vec<Vec<attrition::PieceIntegral>>>,
+    /// Exposure integrals computed by another run of the same mission (a batch's baseline).
+    memo: Option<std::sync::Arc<attrition::PieceMemo>>,
 }
 
 /// What the loss check integrated from time `t0` (see [`Sim::first_loss`]).
@@ -575,7 +577,9 @@ struct Sim {
 enum Pending {
     /// No loss before `t1`: each UAV's increment over `t0 → t1`.
     Whole { t0: f64, t1: f64, inc: Vec<f64> },
-    /// A loss: per UAV, the integrals of the pieces it passed whole before the check stopped.
+    /// Per UAV, integrals of pieces of the stretch from `t0` computed already: those the loss
+    /// check passed whole before it stopped at a loss, or those a resumed state's next step
+    /// integrated (taken by the loss check as well as by [`Sim::advance`]).
     Pieces { t0: f64, pieces: Vec<Vec<attrition::PieceIntegral>> },
 }
 
@@ -631,6 +635,7 @@ impl Sim {
             draws,
             pending: None,
             flown_pieces: None,
+            memo: None,
             s,
         };
         let routed: Vec<usize> = sim.initial.decision.routes.iter().map(|r| r.uav).collect();
@@ -711,6 +716,7 @@ impl Sim {
         let keep_flown = self.flown_pieces.is_some();
         if t1 > t0 {
             let field = &self.planner.field;
+            let memo = self.memo.as_deref().and_then(|m| m.table(field, &self.s));
             let dt = self.s.simulation.sample_dt;
             let record = self.opts.record;
             let each = self.uavs.par_iter_mut().zip(self.tracks.par_iter_mut()).zip(flown.par_iter_mut());
@@ -724,7 +730,7 @@ impl Sim {
                 let keep = keep_flown.then_some(keep);
                 let integral = match &whole {
                     Some(inc) => inc[i],
-                    None => attrition::stretch_cached(field, &f.pieces, sa, sb, f64::INFINITY, known, keep).0,
+                    None => attrition::stretch_cached(field, memo, &f.pieces, sa, sb, f64::INFINITY, known, keep).0,
                 };
                 u.exposure += integral / u.speed;
                 u.flown += sb - sa;
@@ -793,6 +799,11 @@ impl Sim {
         if !(t1 > t0) {
             return None;
         }
+        // Integrals of this stretch's pieces known already (a resumed run's first stretch).
+        let known = match self.pending.take() {
+            Some(Pending::Pieces { t0: a, pieces }) if a == t0 && pieces.len() == self.uavs.len() => pieces,
+            _ => Vec::new(),
+        };
         let stretches: Vec<Option<attrition::ScanStretch<'_>>> = self
             .uavs
             .iter()
@@ -803,10 +814,12 @@ impl Sim {
                 }
                 let f = u.flight.as_ref().expect("flying");
                 let need = (draws.budget[i] - u.exposure) * u.speed;
-                Some(attrition::ScanStretch { pieces: &f.pieces, sa: u.s_at(t0), sb: u.s_at(t1), need, t0: f.t0, speed: u.speed })
+                let known = known.get(i).map_or(&[][..], Vec::as_slice);
+                Some(attrition::ScanStretch { pieces: &f.pieces, known, sa: u.s_at(t0), sb: u.s_at(t1), need, t0: f.t0, speed: u.speed })
             })
             .collect();
-        let scanned = attrition::first_loss_scan(&self.planner.field, &stretches);
+        let memo = self.memo.as_deref().and_then(|m| m.table(&self.planner.field, &self.s));
+        let scanned = attrition::first_loss_scan(&self.planner.field, memo, &stretches);
         let found: Vec<(f64, Option<f64>, Vec<attrition::PieceIntegral>)> = scanned
             .into_iter()
             .zip(&self.uavs)

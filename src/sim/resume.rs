@@ -209,7 +209,7 @@ impl Recorded {
         }
         sim.s = Arc::new(scenario.clone());
         // The first stretch reuses the integrals of the pieces the recorded one passed whole
-        // (with attrition, the loss search computes its own).
+        // (with attrition, in the loss search too).
         if c.next_pieces.len() == sim.uavs.len() {
             sim.pending = Some(Pending::Pieces { t0: sim.t, pieces: c.next_pieces.clone() });
         }
