@@ -132,16 +132,23 @@ impl FieldKey {
     }
 }
 
-/// The threat-field values of a graph that do not depend on its starts and targets: `J` at the
-/// eligible midpoints and the no-fly flags (with their bounds) of the triangles. Kept by
-/// [`crate::plan::Planner`] between decisions, so that a decision without a new threat (a
-/// reassignment after a strike or a loss) does not evaluate the field again.
+/// The part of a graph that does not depend on its starts and targets: the threat-field values
+/// (`J` at the eligible midpoints, the no-fly flags of the triangles with their bounds) and the
+/// midpoint nodes with the edges between them. Kept by [`crate::plan::Planner`] between
+/// decisions, so that a decision without a new threat (a reassignment after a strike or a loss)
+/// neither evaluates the field nor lays out the midpoints again.
 #[derive(Clone, Debug)]
 pub struct FieldValues {
     key: FieldKey,
     midpoint_j: Vec<f64>,
     no_fly: Vec<bool>,
     centroid_bound: Vec<f64>,
+    /// Midpoint positions in node order.
+    midpoints: Vec<Vec2>,
+    midpoint_edge: Vec<u32>,
+    edge_node: Vec<u32>,
+    /// The midpoint-to-midpoint edges, in graph order (their weights are the graph's own).
+    midpoint_edges: Vec<Edge>,
 }
 
 impl FieldValues {
@@ -179,31 +186,37 @@ impl Graph {
     /// The field's values of this graph (midpoint costs, no-fly flags), which every graph of the
     /// same triangulation, field and parameters shares whatever its starts and targets.
     pub fn field_values(&self, tri: &Triangulation, field: &ThreatField, params: &GraphParams) -> FieldValues {
+        // Midpoint-to-midpoint edges come first (see `build_reusing`).
+        let n_mid = self.n_mid as u32;
+        let mid_edges = self.edges.partition_point(|e| e.b < n_mid);
         FieldValues {
             key: FieldKey::of(tri, field, params),
             midpoint_j: self.midpoint_j.clone(),
             no_fly: self.no_fly.clone(),
             centroid_bound: self.centroid_bound.clone(),
+            midpoints: self.positions[..self.n_mid].to_vec(),
+            midpoint_edge: self.midpoint_edge.clone(),
+            edge_node: self.edge_node.clone(),
+            midpoint_edges: self.edges[..mid_edges].to_vec(),
         }
     }
 
-    /// [`Graph::build_timed`], taking the field's values from `known` when they belong to this
-    /// triangulation, field and parameters ([`FieldValues::fits`]) instead of evaluating the
-    /// field again: the same graph, bit for bit (the values are those of the same evaluation).
-    pub fn build_reusing(
+    /// The part of a graph that does not depend on its starts and targets (as in
+    /// [`FieldValues`]): midpoint positions in node order, their triangulation edges, the edge →
+    /// node map, `J` at the midpoints, the no-fly flags and bounds, and the midpoint-to-midpoint
+    /// edges (room left for `extra` more nodes' edges); with the seconds spent in the field.
+    #[allow(clippy::type_complexity)]
+    fn midpoint_layout(
         tri: &Triangulation,
         field: &ThreatField,
         params: &GraphParams,
-        starts: &[Vec2],
-        targets: &[Vec2],
-        known: Option<&FieldValues>,
-    ) -> (Graph, f64) {
-        let known = known.filter(|k| k.fits(tri, field, params));
+        extra: usize,
+    ) -> ((Vec<Vec2>, Vec<u32>, Vec<u32>, Vec<f64>, Vec<bool>, Vec<f64>, Vec<Edge>), f64) {
         let mut field_s = 0.0;
         // Eligible midpoints.
         let n_edges = tri.num_edges();
         let mut edge_node = vec![NONE; n_edges];
-        let mut positions = Vec::with_capacity(n_edges + starts.len() + targets.len());
+        let mut positions = Vec::with_capacity(n_edges + extra);
         let mut midpoint_edge = Vec::with_capacity(n_edges);
         for (e, slot) in edge_node.iter_mut().enumerate() {
             let [u, v] = tri.edge(e);
@@ -221,8 +234,9 @@ impl Graph {
         // rank in edge order.
         let order = crate::geom::curve_order(&positions, crate::geom::hilbert_key);
         let in_edge_order = std::mem::take(&mut positions);
-        positions = order.iter().map(|&k| in_edge_order[k as usize]).collect();
-        midpoint_edge = order.iter().map(|&k| midpoint_edge[k as usize]).collect();
+        positions = Vec::with_capacity(in_edge_order.len() + extra);
+        positions.extend(order.iter().map(|&k| in_edge_order[k as usize]));
+        let midpoint_edge: Vec<u32> = order.iter().map(|&k| midpoint_edge[k as usize]).collect();
         for (k, &e) in midpoint_edge.iter().enumerate() {
             edge_node[e as usize] = k as u32;
         }
@@ -230,46 +244,29 @@ impl Graph {
 
         // Threat costs at midpoints and, for no-fly flags, at centroids.
         let n_tri = tri.num_triangles();
-        let (midpoint_j, no_fly, centroid_bound) = match known {
-            Some(k) => (k.midpoint_j.clone(), k.no_fly.clone(), k.centroid_bound.clone()),
-            None => {
-                let clock = std::time::Instant::now();
-                // In edge order (the batch's order decides its groups, so its last bits).
-                let mut j_edge = vec![0.0; n_mid];
-                field.costs(&in_edge_order, &mut j_edge);
-                let midpoint_j: Vec<f64> = order.iter().map(|&o| j_edge[o as usize]).collect();
-                field_s += clock.elapsed().as_secs_f64();
-                let (no_fly, centroid_bound) = if params.no_fly_radius > 0.0 {
-                    let centroids: Vec<Vec2> = (0..n_tri).map(|t| tri.centroid(t)).collect();
-                    // Only `J > threshold` matters here: a certified decision, exact (that of the
-                    // direct sum), and much cheaper than the value to 1e-6.
-                    let threshold = params.no_fly_threshold();
-                    let mut decided = vec![Exceedance::default(); n_tri];
-                    let clock = std::time::Instant::now();
-                    field.exceedance_batch(&centroids, threshold, &mut decided);
-                    field_s += clock.elapsed().as_secs_f64();
-                    (decided.iter().map(|d| d.exceeds).collect(), decided.iter().map(|d| d.bound).collect())
-                } else {
-                    (vec![false; n_tri], Vec::new())
-                };
-                (midpoint_j, no_fly, centroid_bound)
-            }
-        };
+        let clock = std::time::Instant::now();
+        // In edge order (the batch's order decides its groups, so its last bits).
+        let mut j_edge = vec![0.0; n_mid];
+        field.costs(&in_edge_order, &mut j_edge);
+        let midpoint_j: Vec<f64> = order.iter().map(|&o| j_edge[o as usize]).collect();
+        field_s += clock.elapsed().as_secs_f64();
         drop(in_edge_order);
-        let j_max = midpoint_j.iter().copied().fold(0.0, f64::max);
-
-        let mut mu_threat: Vec<f64> =
-            midpoint_j.iter().map(|&j| if j_max > 0.0 { j / j_max } else { 0.0 }).collect();
-        mu_threat.resize(n_mid + starts.len() + targets.len(), 0.0);
-        positions.extend_from_slice(starts);
-        positions.extend_from_slice(targets);
-
-        // Edges: (a, b) with a < b, lengths now, weights once L_max is known.
-        let mut edges: Vec<Edge> = Vec::with_capacity(3 * n_tri + 8 * (starts.len() + targets.len()));
-        let push = |edges: &mut Vec<Edge>, a: u32, b: u32, positions: &[Vec2]| {
-            let length = positions[a as usize].dist(positions[b as usize]);
-            edges.push(Edge { a, b, length, weight: 0.0 });
+        let (no_fly, centroid_bound) = if params.no_fly_radius > 0.0 {
+            let centroids: Vec<Vec2> = (0..n_tri).map(|t| tri.centroid(t)).collect();
+            // Only `J > threshold` matters here: a certified decision, exact (that of the
+            // direct sum), and much cheaper than the value to 1e-6.
+            let threshold = params.no_fly_threshold();
+            let mut decided = vec![Exceedance::default(); n_tri];
+            let clock = std::time::Instant::now();
+            field.exceedance_batch(&centroids, threshold, &mut decided);
+            field_s += clock.elapsed().as_secs_f64();
+            (decided.iter().map(|d| d.exceeds).collect(), decided.iter().map(|d| d.bound).collect())
+        } else {
+            (vec![false; n_tri], Vec::new())
         };
+
+        // Midpoint-to-midpoint edges: (a, b) with a < b, lengths now, weights once L_max is known.
+        let mut edges: Vec<Edge> = Vec::with_capacity(3 * n_tri + 8 * extra);
         for t in 0..n_tri {
             if no_fly[t] {
                 continue;
@@ -277,10 +274,59 @@ impl Graph {
             let m = tri.triangle_edges(t).map(|e| edge_node[e]);
             for (i, j) in [(0, 1), (0, 2), (1, 2)] {
                 if m[i] != NONE && m[j] != NONE {
-                    push(&mut edges, m[i].min(m[j]), m[i].max(m[j]), &positions);
+                    let (a, b) = (m[i].min(m[j]), m[i].max(m[j]));
+                    let length = positions[a as usize].dist(positions[b as usize]);
+                    edges.push(Edge { a, b, length, weight: 0.0 });
                 }
             }
         }
+        ((positions, midpoint_edge, edge_node, midpoint_j, no_fly, centroid_bound, edges), field_s)
+    }
+
+    /// [`Graph::build_timed`], taking the field's values from `known` when they belong to this
+    /// triangulation, field and parameters ([`FieldValues::fits`]) instead of evaluating the
+    /// field again: the same graph, bit for bit (the values are those of the same evaluation).
+    pub fn build_reusing(
+        tri: &Triangulation,
+        field: &ThreatField,
+        params: &GraphParams,
+        starts: &[Vec2],
+        targets: &[Vec2],
+        known: Option<&FieldValues>,
+    ) -> (Graph, f64) {
+        let known = known.filter(|k| k.fits(tri, field, params));
+        let mut field_s = 0.0;
+        let extra = starts.len() + targets.len();
+        let (mut positions, midpoint_edge, edge_node, midpoint_j, no_fly, centroid_bound, mut edges) = match known {
+            Some(k) => {
+                let mut positions = Vec::with_capacity(k.midpoints.len() + extra);
+                positions.extend_from_slice(&k.midpoints);
+                let mut edges = Vec::with_capacity(k.midpoint_edges.len() + 8 * extra);
+                edges.extend_from_slice(&k.midpoint_edges);
+                let (j, nf, cb) = (k.midpoint_j.clone(), k.no_fly.clone(), k.centroid_bound.clone());
+                (positions, k.midpoint_edge.clone(), k.edge_node.clone(), j, nf, cb, edges)
+            }
+            None => {
+                let (layout, seconds) = Self::midpoint_layout(tri, field, params, extra);
+                field_s += seconds;
+                layout
+            }
+        };
+        let n_mid = midpoint_edge.len();
+        let j_max = midpoint_j.iter().copied().fold(0.0, f64::max);
+
+        let mut mu_threat: Vec<f64> =
+            midpoint_j.iter().map(|&j| if j_max > 0.0 { j / j_max } else { 0.0 }).collect();
+        mu_threat.resize(n_mid + extra, 0.0);
+        positions.extend_from_slice(starts);
+        positions.extend_from_slice(targets);
+
+        // Edges of the starts and targets: (a, b) with a < b, lengths now, weights once L_max
+        // is known.
+        let push = |edges: &mut Vec<Edge>, a: u32, b: u32, positions: &[Vec2]| {
+            let length = positions[a as usize].dist(positions[b as usize]);
+            edges.push(Edge { a, b, length, weight: 0.0 });
+        };
         let locate = |p: Vec2| tri.locate(p).triangles().to_vec();
         let start_triangles: Vec<Vec<usize>> = starts.iter().map(|&p| locate(p)).collect();
         let target_triangles: Vec<Vec<usize>> = targets.iter().map(|&p| locate(p)).collect();

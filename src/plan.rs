@@ -197,8 +197,9 @@ impl Planner {
     }
 
     /// Build the graph for these starts and targets and find every pair's optimal path. The
-    /// field is evaluated once per triangulation and field state: a later call with no threat
-    /// inserted in between reuses the values (the same graph as building it afresh).
+    /// field is evaluated, and the midpoint nodes with their edges laid out, once per
+    /// triangulation and field state: a later call with no threat inserted in between reuses
+    /// them and adds only the starts' and targets' edges (the same graph as building it afresh).
     ///
     /// Searches run from the smaller side (one Dijkstra per target when there are no more targets
     /// than UAVs, else one per UAV), in parallel; results do not depend on the thread count.
@@ -326,8 +327,8 @@ mod tests {
     use super::*;
     use crate::generate::{GenerateParams, generate};
 
-    /// A planner that keeps its targets' trees (and its field values) gives the path sets of a
-    /// fresh planner, decision after decision, as the starts move and targets drop out; a
+    /// A planner that keeps its targets' trees (and its field values and midpoint layout) gives
+    /// the graphs and path sets of a fresh planner, decision after decision, as the starts move and targets drop out; a
     /// threat inserted in between invalidates both.
     #[test]
     fn kept_trees_and_field_values_give_the_paths_of_a_fresh_planner() {
@@ -349,7 +350,8 @@ mod tests {
             let (a, b) = (kept.paths(&starts, &targets), fresh.paths(&starts, &targets));
             assert_eq!(a.paths, b.paths, "step {step}");
             assert_eq!(a.costs, b.costs);
-            assert_eq!(a.graph.no_fly, b.graph.no_fly);
+            // The whole graph, bit for bit (Debug prints every f64 exactly), its layout reused.
+            assert_eq!(format!("{:?}", a.graph), format!("{:?}", b.graph), "step {step}");
             assert!(kept.target_trees.is_some() && kept.field_values.is_some());
             // The UAVs fly a quarter of the way to the first target; one target falls.
             for p in &mut starts {
