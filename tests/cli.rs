@@ -242,3 +242,24 @@ fn keep_out_lengths_are_warned_and_noted() {
         assert_eq!(r["keep_out"]["outside_region_length"].as_f64(), Some(0.0), "{}", r["uav"]);
     }
 }
+
+/// `uavcoop … | head`: a standard output closed by its reader ends the process by SIGPIPE, as
+/// it ends other command-line tools, not by a panic ("failed printing to stdout").
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_ends_the_process_quietly_by_sigpipe() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_uavcoop"))
+        .args(["assign"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Closed before the table (printed after the planning) is written.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.signal(), Some(libc::SIGPIPE), "{:?}: {stderr}", out.status);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}

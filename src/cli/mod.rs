@@ -323,6 +323,9 @@ impl From<anyhow::Error> for Failure {
 /// Run the command line; returns the exit code.
 pub fn main() -> i32 {
     let cli = Cli::parse();
+    if !matches!(cli.command, Command::Serve { .. }) {
+        die_on_broken_pipe();
+    }
     match run(&cli) {
         Ok(()) => 0,
         Err(Failure::Input(e)) => {
@@ -333,6 +336,19 @@ pub fn main() -> i32 {
             eprintln!("internal error: {}", format!("{e:#}").trim_end());
             1
         }
+    }
+}
+
+/// Let a closed standard output end the process as it ends other command-line tools
+/// (`uavcoop bench … | head`): by `SIGPIPE`, which Rust programs ignore by default, so that
+/// `println!` would panic instead. Not for `serve`, whose sockets report broken connections
+/// as errors to their handlers.
+fn die_on_broken_pipe() {
+    #[cfg(unix)]
+    // SAFETY: restores the default disposition of one signal before any thread is started;
+    // no handler runs Rust code.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 
