@@ -512,9 +512,10 @@ impl Planner {
         self.timings.assignment = t_assign.elapsed().as_secs_f64();
 
         let t_traj = Instant::now();
+        let no_fly_index = self.no_fly_index(&paths.graph.no_fly, &scenario.region);
+        let no_fly_index = &*no_fly_index;
         let tri = &self.triangulation;
         let graph = &paths.graph;
-        let no_fly_index = NoFlyIndex::new(tri, &graph.no_fly, &scenario.region);
         let mut planned: Vec<Option<(Route, Vec<usize>, usize)>> = agents
             .par_iter()
             .zip(columns.par_iter())

@@ -140,6 +140,16 @@ pub struct Planner {
     pub keep_trees: bool,
     /// The kept trees ([`TargetTrees`]).
     target_trees: Option<std::sync::Arc<TargetTrees>>,
+    /// The no-fly index of the last decision ([`Planner::no_fly_index`]), with what it indexed.
+    no_fly_index: Option<(NoFlyKey, std::sync::Arc<crate::airspace::NoFlyIndex>)>,
+}
+
+/// What a [`crate::airspace::NoFlyIndex`] of a planner depends on: the triangulation, field and
+/// parameters (so the no-fly flags) and the region.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct NoFlyKey {
+    field: crate::graph::FieldKey,
+    region: [u64; 4],
 }
 
 /// Full shortest-path trees from target positions over the midpoints ([`search::tree`]), valid
@@ -174,7 +184,7 @@ impl Planner {
         let field = ThreatField::new(threats);
         let t_field = clock.elapsed().as_secs_f64();
         let timings = Timings { triangulation: t_tri, threat_field: t_field, total: t_tri + t_field, ..Timings::default() };
-        Ok(Planner { region, params, triangulation, field, timings, measure: true, field_values: None, keep_trees: false, target_trees: None })
+        Ok(Planner { region, params, triangulation, field, timings, measure: true, field_values: None, keep_trees: false, target_trees: None, no_fly_index: None })
     }
 
     /// The planner of a scenario's t = 0 state.
@@ -190,6 +200,7 @@ impl Planner {
         self.field.insert(threat);
         self.field_values = None;
         self.target_trees = None;
+        self.no_fly_index = None;
         self.timings.triangulation += t_tri;
         self.timings.threat_field += clock.elapsed().as_secs_f64() - t_tri;
         self.timings.total += clock.elapsed().as_secs_f64();
@@ -232,6 +243,24 @@ impl Planner {
 }
 
 impl Planner {
+    /// The index of the no-fly triangles `no_fly` (the flags of a graph of this planner's current
+    /// triangulation, field and parameters) in `region`: built once per such state and region,
+    /// shared by the decisions that follow (a reassignment indexes nothing again).
+    pub fn no_fly_index(&mut self, no_fly: &[bool], region: &Region) -> std::sync::Arc<crate::airspace::NoFlyIndex> {
+        let key = NoFlyKey {
+            field: crate::graph::FieldKey::of(&self.triangulation, &self.field, &self.params),
+            region: [region.min.x, region.min.y, region.max.x, region.max.y].map(f64::to_bits),
+        };
+        if let Some((k, index)) = &self.no_fly_index
+            && *k == key
+        {
+            return index.clone();
+        }
+        let index = std::sync::Arc::new(crate::airspace::NoFlyIndex::new(&self.triangulation, no_fly, region));
+        self.no_fly_index = Some((key, index.clone()));
+        index
+    }
+
     /// [`all_pairs`] through the targets' kept trees ([`TargetTrees`]): a target's tree is
     /// reused when the weighting is the one it was grown for, grown in full otherwise; the
     /// paths are those [`all_pairs`] finds.
@@ -327,8 +356,8 @@ mod tests {
     use super::*;
     use crate::generate::{GenerateParams, generate};
 
-    /// A planner that keeps its targets' trees (and its field values and midpoint layout) gives
-    /// the graphs and path sets of a fresh planner, decision after decision, as the starts move and targets drop out; a
+    /// A planner that keeps its targets' trees (and its field values, midpoint layout and no-fly
+    /// index) gives the graphs, indexes and path sets of a fresh planner, decision after decision, as the starts move and targets drop out; a
     /// threat inserted in between invalidates both.
     #[test]
     fn kept_trees_and_field_values_give_the_paths_of_a_fresh_planner() {
@@ -341,7 +370,7 @@ mod tests {
             if step == 3 {
                 let threat = Threat { position: Vec2::new(4100.0, 2900.0), strength: 1.0 };
                 kept.insert_threat(threat).unwrap();
-                assert!(kept.field_values.is_none() && kept.target_trees.is_none());
+                assert!(kept.field_values.is_none() && kept.target_trees.is_none() && kept.no_fly_index.is_none());
             }
             let mut fresh = kept.clone();
             fresh.keep_trees = false;
@@ -352,6 +381,11 @@ mod tests {
             assert_eq!(a.costs, b.costs);
             // The whole graph, bit for bit (Debug prints every f64 exactly), its layout reused.
             assert_eq!(format!("{:?}", a.graph), format!("{:?}", b.graph), "step {step}");
+            // The no-fly index: kept while nothing is inserted, always that of the current flags.
+            let index = kept.no_fly_index(&a.graph.no_fly, &s.region);
+            let fresh_index = crate::airspace::NoFlyIndex::new(&kept.triangulation, &b.graph.no_fly, &s.region);
+            assert_eq!(format!("{index:?}"), format!("{fresh_index:?}"), "step {step}");
+            assert!(std::sync::Arc::ptr_eq(&index, &kept.no_fly_index(&a.graph.no_fly, &s.region)));
             assert!(kept.target_trees.is_some() && kept.field_values.is_some());
             // The UAVs fly a quarter of the way to the first target; one target falls.
             for p in &mut starts {
