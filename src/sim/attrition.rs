@@ -40,7 +40,8 @@
 //! with pieces of the baseline's flights bit for bit, so a run takes these integrals instead of
 //! computing them (about a fifth of a run's time on the 10,000-threat batch benchmark). An
 //! integral is a function of the piece, its bounds and the field alone, so the bits are those
-//! of computing it.
+//! of computing it. (A run resumed by [`super::resume`] takes its recorded first stretch's
+//! integrals in its loss search the same way, by piece index.)
 
 use super::exposure::piece_exposure;
 use super::{EventKind, Sim, SimError, SimOptions, Summary};
@@ -245,11 +246,10 @@ pub(super) type ScanResult = (f64, Option<f64>, Vec<PieceIntegral>);
 /// The first loss among several UAVs' stretches, integrating them forward in simulated time
 /// together (rounds of [`LOSS_SCAN_ROUND_S`]) and stopping once no piece not yet integrated can
 /// start before the earliest loss found. Each UAV's pieces are integrated in their order with
-/// the arithmetic of [`stretch_cached`] (its `known` integrals taken, not computed again), so its
-/// integrals and loss point are the same bits; a
-/// UAV stopped early simply has fewer pieces integrated. Without a loss every stretch is
-/// integrated whole. `None` entries (UAVs not flying) get `(0, None, [])`. Integrals in `memo`
-/// are taken, not computed.
+/// the arithmetic of [`stretch_cached`] (integrals in its `known` or in `memo` taken, not
+/// computed again), so its integrals and loss point are the same bits; a UAV stopped early
+/// simply has fewer pieces integrated. Without a loss every stretch is integrated whole. `None`
+/// entries (UAVs not flying) get `(0, None, [])`.
 pub(super) fn first_loss_scan(field: &ThreatField, memo: Option<MemoRef<'_>>, stretches: &[Option<ScanStretch<'_>>]) -> Vec<ScanResult> {
     use rayon::prelude::*;
     /// One UAV's progress: next piece, running total, loss arc length, kept integrals.
@@ -367,10 +367,6 @@ struct Checkpoint {
     sim: Sim,
     /// Time of the state (s).
     t: f64,
-    /// Per UAV: the exposure integrals of the pieces the baseline flew in its next step. A run
-    /// resumed here flies the same flights until its first deviation, so its loss search finds
-    /// these pieces with the same bounds and takes them instead of integrating them again.
-    next_pieces: Vec<Vec<super::attrition::PieceIntegral>>,
 }
 
 impl Checkpoint {
@@ -379,7 +375,7 @@ impl Checkpoint {
         let flown = sim.flown_pieces.take();
         let copy = sim.clone();
         sim.flown_pieces = flown;
-        Checkpoint { t: copy.t, sim: copy, next_pieces: Vec::new() }
+        Checkpoint { t: copy.t, sim: copy }
     }
 }
 
@@ -408,10 +404,9 @@ impl Baseline {
         let mut memo = PieceMemo::default();
         let status = loop {
             let done = sim.step()?;
-            let last = checkpoints.last_mut().expect("the start is kept");
-            last.next_pieces = sim.flown_pieces.replace(Vec::new()).unwrap_or_default();
+            let flown = sim.flown_pieces.replace(Vec::new()).unwrap_or_default();
             // The step flew the flights of the state before it, under its field.
-            memo.keep(&last.sim, &last.next_pieces);
+            memo.keep(&checkpoints.last().expect("the start is kept").sim, &flown);
             if let Some(status) = done {
                 break status;
             }
@@ -456,13 +451,9 @@ impl Baseline {
         let shared = self
             .checkpoints
             .partition_point(|c| self.unchanged(&draws, c.sim.uavs.iter().map(|u| u.exposure), c.t));
-        let c = &self.checkpoints[shared.saturating_sub(1)];
-        let mut sim = c.sim.clone();
+        let mut sim = self.checkpoints[shared.saturating_sub(1)].sim.clone();
         sim.draws = Some(draws);
         sim.memo = Some(self.memo.clone());
-        if c.next_pieces.len() == sim.uavs.len() {
-            sim.pending = Some(super::Pending::Pieces { t0: sim.t, pieces: c.next_pieces.clone() });
-        }
         let status = loop {
             if let Some(status) = sim.step()? {
                 break status;
