@@ -85,18 +85,11 @@ impl NoFlyIndex {
             triangles,
             region: RectAirspace { min: region.min, max: region.max },
         };
-        index.first_cell = index
-            .triangles
-            .iter()
-            .map(|(_, _, b)| {
-                let (x0, y0, _, _) = index.cell_range(b);
-                (x0 as u32, y0 as u32)
-            })
-            .collect();
+        let ranges: Vec<(usize, usize, usize, usize)> = index.triangles.iter().map(|(_, _, b)| index.cell_range(b)).collect();
+        index.first_cell = ranges.iter().map(|&(x0, y0, _, _)| (x0 as u32, y0 as u32)).collect();
         // Two passes: count, then fill (CSR).
         let mut counts = vec![0u32; nx * ny];
-        for (_, _, b) in &index.triangles {
-            let (x0, y0, x1, y1) = index.cell_range(b);
+        for &(x0, y0, x1, y1) in &ranges {
             for y in y0..=y1 {
                 for x in x0..=x1 {
                     counts[y * nx + x] += 1;
@@ -111,8 +104,7 @@ impl NoFlyIndex {
         index.offsets[nx * ny] = acc;
         index.items = vec![0; acc as usize];
         let mut fill: Vec<u32> = index.offsets[..nx * ny].to_vec();
-        for (i, (_, _, b)) in index.triangles.iter().enumerate() {
-            let (x0, y0, x1, y1) = index.cell_range(b);
+        for (i, &(x0, y0, x1, y1)) in ranges.iter().enumerate() {
             for y in y0..=y1 {
                 for x in x0..=x1 {
                     let c = y * nx + x;
@@ -134,9 +126,14 @@ impl NoFlyIndex {
         self.triangles.is_empty()
     }
 
+    /// The cells `(x0, y0, x1, y1)` a box `[x0, y0, x1, y1]` overlaps, clamped to the grid.
+    #[inline]
     fn cell_range(&self, b: &[f64; 4]) -> (usize, usize, usize, usize) {
-        let ix = |x: f64| (((x - self.min.x) / self.cell).floor().max(0.0) as usize).min(self.nx - 1);
-        let iy = |y: f64| (((y - self.min.y) / self.cell).floor().max(0.0) as usize).min(self.ny - 1);
+        // Clamped at 0 before the conversion, the truncation of `as` is the floor (and NaN
+        // converts to 0): no call to `floor`, which the index build and every keep-out query
+        // made four times.
+        let ix = |x: f64| (((x - self.min.x) / self.cell).max(0.0) as usize).min(self.nx - 1);
+        let iy = |y: f64| (((y - self.min.y) / self.cell).max(0.0) as usize).min(self.ny - 1);
         (ix(b[0]), iy(b[1]), ix(b[2]), iy(b[3]))
     }
 
