@@ -115,6 +115,9 @@ pub struct LiveGraph {
     tri_pair_max: Vec<f64>,
     /// Number of updates so far.
     stamp: u32,
+    /// The no-fly index of the trajectories ([`LiveGraph::no_fly_index`]) with the update count
+    /// and region it indexed.
+    no_fly_index: Option<((u32, [u64; 4]), std::sync::Arc<NoFlyIndex>)>,
     /// Reference distances, one per target position.
     refs: Vec<Reference>,
 }
@@ -204,6 +207,7 @@ impl LiveGraph {
             tri_no_fly: g.no_fly.clone(),
             tri_pair_max: vec![0.0; n_t],
             stamp: 0,
+            no_fly_index: None,
             refs: Vec::new(),
         };
         for e in 0..n_e {
@@ -251,6 +255,20 @@ impl LiveGraph {
             }
         }
         m
+    }
+
+    /// The index of the no-fly triangles in `region` (`tri` being this state's triangulation):
+    /// built once per update, shared by the decisions until the next insertion.
+    fn no_fly_index(&mut self, tri: &Triangulation, region: &crate::scenario::Region) -> std::sync::Arc<NoFlyIndex> {
+        let key = (self.stamp, [region.min.x, region.min.y, region.max.x, region.max.y].map(f64::to_bits));
+        if let Some((k, index)) = &self.no_fly_index
+            && *k == key
+        {
+            return index.clone();
+        }
+        let index = std::sync::Arc::new(NoFlyIndex::new(tri, &self.tri_no_fly, region));
+        self.no_fly_index = Some((key, index.clone()));
+        index
     }
 
     /// Bring the state up to date after `threat` was inserted into `tri` and `field`.
@@ -516,8 +534,9 @@ impl LiveGraph {
 
         // Trajectories first (the decision), then their report figures (quality, keep-out).
         let clock = Instant::now();
+        let no_fly_index = self.no_fly_index(tri, &scenario.region);
+        let no_fly_index = &*no_fly_index;
         let no_fly = &self.tri_no_fly;
-        let no_fly_index = NoFlyIndex::new(tri, no_fly, &scenario.region);
         let mut planned: Vec<Option<(Route, f64)>> = agents
             .par_iter()
             .zip(starts.par_iter())
