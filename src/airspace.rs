@@ -38,6 +38,47 @@ pub struct NoFlyIndex {
     region: RectAirspace,
 }
 
+/// A [`NoFlyIndex`] kept between decisions with the state it indexed (`K`, identifying the
+/// triangulation and its no-fly flags) and its region: rebuilt only when either changes.
+#[derive(Clone, Debug)]
+pub(crate) struct KeptNoFlyIndex<K> {
+    kept: Option<(K, [u64; 4], std::sync::Arc<NoFlyIndex>)>,
+}
+
+impl<K> Default for KeptNoFlyIndex<K> {
+    fn default() -> Self {
+        KeptNoFlyIndex { kept: None }
+    }
+}
+
+impl<K: PartialEq> KeptNoFlyIndex<K> {
+    /// The index of `no_fly` over `tri` in `region`, in state `state`: the kept one when it
+    /// was built in the same state and region.
+    pub(crate) fn get(&mut self, state: K, tri: &Triangulation, no_fly: &[bool], region: &Region) -> std::sync::Arc<NoFlyIndex> {
+        let bits = [region.min.x, region.min.y, region.max.x, region.max.y].map(f64::to_bits);
+        if let Some((k, b, index)) = &self.kept
+            && *k == state
+            && *b == bits
+        {
+            return index.clone();
+        }
+        let index = std::sync::Arc::new(NoFlyIndex::new(tri, no_fly, region));
+        self.kept = Some((state, bits, index.clone()));
+        index
+    }
+
+    /// Drop the kept index.
+    pub(crate) fn clear(&mut self) {
+        self.kept = None;
+    }
+
+    /// Whether an index is kept.
+    #[cfg(test)]
+    pub(crate) fn is_kept(&self) -> bool {
+        self.kept.is_some()
+    }
+}
+
 fn tri_box(t: &[Vec2; 3]) -> [f64; 4] {
     [
         t[0].x.min(t[1].x).min(t[2].x),

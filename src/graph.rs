@@ -158,6 +158,35 @@ impl FieldValues {
     pub fn fits(&self, tri: &Triangulation, field: &ThreatField, params: &GraphParams) -> bool {
         self.key == FieldKey::of(tri, field, params)
     }
+
+    /// A copy, with room in the midpoints and their edges for `extra` more nodes and their
+    /// edges (a graph's starts and targets).
+    fn with_room(&self, extra: usize) -> FieldValues {
+        fn copy<T: Copy>(v: &[T], room: usize) -> Vec<T> {
+            let mut out = Vec::with_capacity(v.len() + room);
+            out.extend_from_slice(v);
+            out
+        }
+        FieldValues {
+            key: self.key,
+            midpoint_j: self.midpoint_j.clone(),
+            no_fly: self.no_fly.clone(),
+            centroid_bound: self.centroid_bound.clone(),
+            midpoints: copy(&self.midpoints, extra),
+            midpoint_edge: self.midpoint_edge.clone(),
+            edge_node: self.edge_node.clone(),
+            midpoint_edges: copy(&self.midpoint_edges, 8 * extra),
+        }
+    }
+}
+
+impl Edge {
+    /// The edge `a`–`b` between nodes at `positions`, with its length and no weight yet (the
+    /// weights wait for `L_max`).
+    #[inline]
+    fn unweighted(a: u32, b: u32, positions: &[Vec2]) -> Edge {
+        Edge { a, b, length: positions[a as usize].dist(positions[b as usize]), weight: 0.0 }
+    }
 }
 
 impl Graph {
@@ -201,17 +230,9 @@ impl Graph {
         }
     }
 
-    /// The part of a graph that does not depend on its starts and targets (as in
-    /// [`FieldValues`]): midpoint positions in node order, their triangulation edges, the edge →
-    /// node map, `J` at the midpoints, the no-fly flags and bounds, and the midpoint-to-midpoint
-    /// edges (room left for `extra` more nodes' edges); with the seconds spent in the field.
-    #[allow(clippy::type_complexity)]
-    fn midpoint_layout(
-        tri: &Triangulation,
-        field: &ThreatField,
-        params: &GraphParams,
-        extra: usize,
-    ) -> ((Vec<Vec2>, Vec<u32>, Vec<u32>, Vec<f64>, Vec<bool>, Vec<f64>, Vec<Edge>), f64) {
+    /// The part of a graph that does not depend on its starts and targets ([`FieldValues`]),
+    /// with room left for `extra` more nodes and their edges; and the seconds spent in the field.
+    fn midpoint_layout(tri: &Triangulation, field: &ThreatField, params: &GraphParams, extra: usize) -> (FieldValues, f64) {
         let mut field_s = 0.0;
         // Eligible midpoints.
         let n_edges = tri.num_edges();
@@ -274,13 +295,22 @@ impl Graph {
             let m = tri.triangle_edges(t).map(|e| edge_node[e]);
             for (i, j) in [(0, 1), (0, 2), (1, 2)] {
                 if m[i] != NONE && m[j] != NONE {
-                    let (a, b) = (m[i].min(m[j]), m[i].max(m[j]));
-                    let length = positions[a as usize].dist(positions[b as usize]);
-                    edges.push(Edge { a, b, length, weight: 0.0 });
+                    edges.push(Edge::unweighted(m[i].min(m[j]), m[i].max(m[j]), &positions));
                 }
             }
         }
-        ((positions, midpoint_edge, edge_node, midpoint_j, no_fly, centroid_bound, edges), field_s)
+        let key = FieldKey::of(tri, field, params);
+        let values = FieldValues {
+            key,
+            midpoint_j,
+            no_fly,
+            centroid_bound,
+            midpoints: positions,
+            midpoint_edge,
+            edge_node,
+            midpoint_edges: edges,
+        };
+        (values, field_s)
     }
 
     /// [`Graph::build_timed`], taking the field's values from `known` when they belong to this
@@ -297,21 +327,24 @@ impl Graph {
         let known = known.filter(|k| k.fits(tri, field, params));
         let mut field_s = 0.0;
         let extra = starts.len() + targets.len();
-        let (mut positions, midpoint_edge, edge_node, midpoint_j, no_fly, centroid_bound, mut edges) = match known {
-            Some(k) => {
-                let mut positions = Vec::with_capacity(k.midpoints.len() + extra);
-                positions.extend_from_slice(&k.midpoints);
-                let mut edges = Vec::with_capacity(k.midpoint_edges.len() + 8 * extra);
-                edges.extend_from_slice(&k.midpoint_edges);
-                let (j, nf, cb) = (k.midpoint_j.clone(), k.no_fly.clone(), k.centroid_bound.clone());
-                (positions, k.midpoint_edge.clone(), k.edge_node.clone(), j, nf, cb, edges)
-            }
+        let values = match known {
+            Some(k) => k.with_room(extra),
             None => {
-                let (layout, seconds) = Self::midpoint_layout(tri, field, params, extra);
+                let (values, seconds) = Self::midpoint_layout(tri, field, params, extra);
                 field_s += seconds;
-                layout
+                values
             }
         };
+        let FieldValues {
+            midpoint_j,
+            no_fly,
+            centroid_bound,
+            midpoints: mut positions,
+            midpoint_edge,
+            edge_node,
+            midpoint_edges: mut edges,
+            ..
+        } = values;
         let n_mid = midpoint_edge.len();
         let j_max = midpoint_j.iter().copied().fold(0.0, f64::max);
 
@@ -323,10 +356,7 @@ impl Graph {
 
         // Edges of the starts and targets: (a, b) with a < b, lengths now, weights once L_max
         // is known.
-        let push = |edges: &mut Vec<Edge>, a: u32, b: u32, positions: &[Vec2]| {
-            let length = positions[a as usize].dist(positions[b as usize]);
-            edges.push(Edge { a, b, length, weight: 0.0 });
-        };
+        let push = |edges: &mut Vec<Edge>, a: u32, b: u32, positions: &[Vec2]| edges.push(Edge::unweighted(a, b, positions));
         let locate = |p: Vec2| tri.locate(p).triangles().to_vec();
         let start_triangles: Vec<Vec<usize>> = starts.iter().map(|&p| locate(p)).collect();
         let target_triangles: Vec<Vec<usize>> = targets.iter().map(|&p| locate(p)).collect();

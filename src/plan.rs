@@ -131,25 +131,20 @@ pub struct Planner {
     /// Whether [`Planner::decide`] fills the routes' report figures (quality, keep-out; true
     /// by default). They decide nothing: a batch of runs that reads only outcomes turns them off.
     pub measure: bool,
-    /// The field's values of the last graph built ([`Graph::build_reusing`]): the next decision
-    /// on the same triangulation and field reuses them. Shared by the copies of a planner.
+    /// The field's values and midpoint layout of the last graph built ([`Graph::build_reusing`]),
+    /// kept with `keep_trees`: the next decision on the same triangulation and field reuses them.
+    /// Shared by the copies of a planner.
     field_values: Option<std::sync::Arc<crate::graph::FieldValues>>,
-    /// Whether [`Planner::paths`] keeps the shortest-path trees of its targets for the next
-    /// decision (false by default: a single plan has no next decision). The simulation turns it
-    /// on.
+    /// Whether [`Planner::paths`] keeps the shortest-path trees of its targets, and the graph's
+    /// field values and midpoint layout, for the next decision (false by default: a single plan
+    /// has no next decision, and copying the layout would only cost memory). The simulation turns
+    /// it on.
     pub keep_trees: bool,
     /// The kept trees ([`TargetTrees`]).
     target_trees: Option<std::sync::Arc<TargetTrees>>,
-    /// The no-fly index of the last decision ([`Planner::no_fly_index`]), with what it indexed.
-    no_fly_index: Option<(NoFlyKey, std::sync::Arc<crate::airspace::NoFlyIndex>)>,
-}
-
-/// What a [`crate::airspace::NoFlyIndex`] of a planner depends on: the triangulation, field and
-/// parameters (so the no-fly flags) and the region.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct NoFlyKey {
-    field: crate::graph::FieldKey,
-    region: [u64; 4],
+    /// The no-fly index of the last decision ([`Planner::no_fly_index`]), with the
+    /// triangulation and field state it indexed.
+    no_fly_index: crate::airspace::KeptNoFlyIndex<crate::graph::FieldKey>,
 }
 
 /// Full shortest-path trees from target positions over the midpoints ([`search::tree`]), valid
@@ -184,7 +179,7 @@ impl Planner {
         let field = ThreatField::new(threats);
         let t_field = clock.elapsed().as_secs_f64();
         let timings = Timings { triangulation: t_tri, threat_field: t_field, total: t_tri + t_field, ..Timings::default() };
-        Ok(Planner { region, params, triangulation, field, timings, measure: true, field_values: None, keep_trees: false, target_trees: None, no_fly_index: None })
+        Ok(Planner { region, params, triangulation, field, timings, measure: true, field_values: None, keep_trees: false, target_trees: None, no_fly_index: Default::default() })
     }
 
     /// The planner of a scenario's t = 0 state.
@@ -200,7 +195,7 @@ impl Planner {
         self.field.insert(threat);
         self.field_values = None;
         self.target_trees = None;
-        self.no_fly_index = None;
+        self.no_fly_index.clear();
         self.timings.triangulation += t_tri;
         self.timings.threat_field += clock.elapsed().as_secs_f64() - t_tri;
         self.timings.total += clock.elapsed().as_secs_f64();
@@ -224,7 +219,7 @@ impl Planner {
             targets,
             self.field_values.as_deref(),
         );
-        if !self.field_values.as_deref().is_some_and(|v| v.fits(&self.triangulation, &self.field, &self.params)) {
+        if self.keep_trees && !self.field_values.as_deref().is_some_and(|v| v.fits(&self.triangulation, &self.field, &self.params)) {
             self.field_values = Some(std::sync::Arc::new(graph.field_values(&self.triangulation, &self.field, &self.params)));
         }
         self.timings.threat_field += field_s;
@@ -247,18 +242,8 @@ impl Planner {
     /// triangulation, field and parameters) in `region`: built once per such state and region,
     /// shared by the decisions that follow (a reassignment indexes nothing again).
     pub fn no_fly_index(&mut self, no_fly: &[bool], region: &Region) -> std::sync::Arc<crate::airspace::NoFlyIndex> {
-        let key = NoFlyKey {
-            field: crate::graph::FieldKey::of(&self.triangulation, &self.field, &self.params),
-            region: [region.min.x, region.min.y, region.max.x, region.max.y].map(f64::to_bits),
-        };
-        if let Some((k, index)) = &self.no_fly_index
-            && *k == key
-        {
-            return index.clone();
-        }
-        let index = std::sync::Arc::new(crate::airspace::NoFlyIndex::new(&self.triangulation, no_fly, region));
-        self.no_fly_index = Some((key, index.clone()));
-        index
+        let state = crate::graph::FieldKey::of(&self.triangulation, &self.field, &self.params);
+        self.no_fly_index.get(state, &self.triangulation, no_fly, region)
     }
 
     /// [`all_pairs`] through the targets' kept trees ([`TargetTrees`]): a target's tree is
@@ -357,8 +342,9 @@ mod tests {
     use crate::generate::{GenerateParams, generate};
 
     /// A planner that keeps its targets' trees (and its field values, midpoint layout and no-fly
-    /// index) gives the graphs, indexes and path sets of a fresh planner, decision after decision, as the starts move and targets drop out; a
-    /// threat inserted in between invalidates both.
+    /// index) gives the graphs, indexes and path sets of a fresh planner, decision after
+    /// decision, as the starts move and targets drop out; a threat inserted in between
+    /// invalidates them all.
     #[test]
     fn kept_trees_and_field_values_give_the_paths_of_a_fresh_planner() {
         let s = generate(&GenerateParams { uavs: 8, targets: 3, threats: 300, seed: 4, ..GenerateParams::default() }).unwrap();
@@ -370,7 +356,7 @@ mod tests {
             if step == 3 {
                 let threat = Threat { position: Vec2::new(4100.0, 2900.0), strength: 1.0 };
                 kept.insert_threat(threat).unwrap();
-                assert!(kept.field_values.is_none() && kept.target_trees.is_none() && kept.no_fly_index.is_none());
+                assert!(kept.field_values.is_none() && kept.target_trees.is_none() && !kept.no_fly_index.is_kept());
             }
             let mut fresh = kept.clone();
             fresh.keep_trees = false;

@@ -74,7 +74,6 @@
 //! mission) and ~400 ms route building ([`build_route`]: trajectory, quality and keep-out, ~8 ms
 //! of CPU per route), against ~5.8 s from scratch; before, the A* searches alone took ~11 s.
 
-use crate::airspace::NoFlyIndex;
 use crate::decide::{Agent, Route, build_route, measure_route};
 use crate::search::Entry;
 use crate::field::{Exceedance, ThreatField};
@@ -115,9 +114,9 @@ pub struct LiveGraph {
     tri_pair_max: Vec<f64>,
     /// Number of updates so far.
     stamp: u32,
-    /// The no-fly index of the trajectories ([`LiveGraph::no_fly_index`]) with the update count
-    /// and region it indexed.
-    no_fly_index: Option<((u32, [u64; 4]), std::sync::Arc<NoFlyIndex>)>,
+    /// The no-fly index of the trajectories, with the update count it indexed: kept by the
+    /// decisions until the next insertion.
+    no_fly_index: crate::airspace::KeptNoFlyIndex<u32>,
     /// Reference distances, one per target position.
     refs: Vec<Reference>,
 }
@@ -207,7 +206,7 @@ impl LiveGraph {
             tri_no_fly: g.no_fly.clone(),
             tri_pair_max: vec![0.0; n_t],
             stamp: 0,
-            no_fly_index: None,
+            no_fly_index: Default::default(),
             refs: Vec::new(),
         };
         for e in 0..n_e {
@@ -255,20 +254,6 @@ impl LiveGraph {
             }
         }
         m
-    }
-
-    /// The index of the no-fly triangles in `region` (`tri` being this state's triangulation):
-    /// built once per update, shared by the decisions until the next insertion.
-    fn no_fly_index(&mut self, tri: &Triangulation, region: &crate::scenario::Region) -> std::sync::Arc<NoFlyIndex> {
-        let key = (self.stamp, [region.min.x, region.min.y, region.max.x, region.max.y].map(f64::to_bits));
-        if let Some((k, index)) = &self.no_fly_index
-            && *k == key
-        {
-            return index.clone();
-        }
-        let index = std::sync::Arc::new(NoFlyIndex::new(tri, &self.tri_no_fly, region));
-        self.no_fly_index = Some((key, index.clone()));
-        index
     }
 
     /// Bring the state up to date after `threat` was inserted into `tri` and `field`.
@@ -534,7 +519,7 @@ impl LiveGraph {
 
         // Trajectories first (the decision), then their report figures (quality, keep-out).
         let clock = Instant::now();
-        let no_fly_index = self.no_fly_index(tri, &scenario.region);
+        let no_fly_index = self.no_fly_index.get(self.stamp, tri, &self.tri_no_fly, &scenario.region);
         let no_fly_index = &*no_fly_index;
         let no_fly = &self.tri_no_fly;
         let mut planned: Vec<Option<(Route, f64)>> = agents
