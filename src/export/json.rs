@@ -176,7 +176,8 @@ pub fn plan_notes(p: &crate::decide::MissionPlan) -> Vec<String> {
     n
 }
 
-/// Serialise to pretty JSON bytes (those of `serde_json::to_vec_pretty`) with a trailing newline.
+/// Serialise to pretty JSON bytes (the layout of [`super::pretty`]: arrays of scalars on one
+/// line) with a trailing newline.
 pub fn to_bytes<T: Serialize>(doc: &T) -> Vec<u8> {
     let mut v = Vec::new();
     doc.serialize(&mut serde_json::Serializer::with_formatter(&mut v, super::pretty::Pretty::default()))
