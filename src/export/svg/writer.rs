@@ -53,58 +53,61 @@ fn push_num_fast(out: &mut String, x: f64, decimals: usize) -> bool {
     if decimals > FAST_DECIMALS_MAX {
         return false;
     }
-    let scale = 10f64.powi(decimals as i32);
-    let y = x * scale;
-    if !(y.abs() < FAST_SCALED_MAX) {
+    let y = x * POW10[decimals];
+    let a = y.abs();
+    if !(a < FAST_SCALED_MAX) {
         return false;
     }
-    let r = y.round();
-    if (y - r).abs() > 0.5 - y.abs() * f64::EPSILON * 2.0 - f64::MIN_POSITIVE {
+    // `round(a)`: `a + 0.5` is exact below 2^52, so its truncation is `floor(a + 0.5)`, the
+    // nearest integer (a tie cannot reach here).
+    let m = (a + 0.5) as u64;
+    if (a - m as f64).abs() > 0.5 - a * f64::EPSILON * 2.0 - f64::MIN_POSITIVE {
         return false;
     }
-    let n = r as i64;
-    if n == 0 {
+    if m == 0 {
         out.push('0');
         return true;
     }
-    if n < 0 {
-        out.push('-');
-    }
-    let m = n.unsigned_abs();
-    let p = 10u64.pow(decimals as u32);
-    let (int, mut frac) = (m / p, m % p);
-    push_u64(out, int);
+    // Digits from the last: the fraction without its trailing zeros, the point, the integer
+    // part, the sign; pushed at once.
+    let mut buf = [0u8; 24];
+    let mut i = buf.len();
+    let p = POW10_U64[decimals];
+    let (mut int, mut frac) = (m / p, m % p);
     if frac != 0 {
         let mut width = decimals;
         while frac % 10 == 0 {
             frac /= 10;
             width -= 1;
         }
-        out.push('.');
-        let mut digits = [b'0'; FAST_DECIMALS_MAX];
-        for d in digits[..width].iter_mut().rev() {
-            *d = b'0' + (frac % 10) as u8;
+        for _ in 0..width {
+            i -= 1;
+            buf[i] = b'0' + (frac % 10) as u8;
             frac /= 10;
         }
-        out.push_str(std::str::from_utf8(&digits[..width]).unwrap_or_default());
+        i -= 1;
+        buf[i] = b'.';
     }
-    true
-}
-
-/// Append the decimal digits of `v`.
-fn push_u64(out: &mut String, mut v: u64) {
-    let mut buf = [0u8; 20];
-    let mut i = buf.len();
     loop {
         i -= 1;
-        buf[i] = b'0' + (v % 10) as u8;
-        v /= 10;
-        if v == 0 {
+        buf[i] = b'0' + (int % 10) as u8;
+        int /= 10;
+        if int == 0 {
             break;
         }
     }
+    if y < 0.0 {
+        i -= 1;
+        buf[i] = b'-';
+    }
     out.push_str(std::str::from_utf8(&buf[i..]).unwrap_or_default());
+    true
 }
+
+/// `10^d` for the fast path's decimals (exact).
+const POW10: [f64; FAST_DECIMALS_MAX + 1] = [1.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6];
+/// The same as integers.
+const POW10_U64: [u64; FAST_DECIMALS_MAX + 1] = [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000];
 
 /// `x` as [`push_num`] prints it.
 pub fn num(x: f64, decimals: usize) -> String {
