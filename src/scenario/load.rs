@@ -20,6 +20,7 @@ mod geo;
 mod angle;
 mod json_span;
 mod path;
+mod pieces;
 mod point;
 mod write;
 
@@ -754,15 +755,28 @@ pub fn load_str(text: &str, format: Format) -> Result<Scenario, ScenarioError> {
 }
 
 fn load_toml(text: &str) -> Result<Scenario, ScenarioError> {
+    // The span-preserving tree is rebuilt only on a refusal: keeping it alongside the
+    // deserialiser would cost a copy of the whole document on every successful load.
+    let spans = || toml::de::DeTable::parse(text).ok();
+    let parsed = if text.len() >= pieces::MIN_BYTES { pieces::parse(text, rayon::current_num_threads()) } else { None };
+    let raw = match parsed {
+        Some(raw) => raw,
+        None => parse_toml(text, &spans)?,
+    };
+    validate(&raw).map_err(|inv| {
+        let line = spans().map_or(1, |doc| line_of_offset(text, offset_of(&doc, &inv.path)));
+        ScenarioError { line: Some(line), ..inv.into_error() }
+    })
+}
+
+/// The whole text parsed as one document; a refusal names the line (and the field when known).
+fn parse_toml<'a>(text: &'a str, spans: &dyn Fn() -> Option<toml::Spanned<toml::de::DeTable<'a>>>) -> Result<RawScenario, ScenarioError> {
     let de = toml::de::Deserializer::parse(text).map_err(|e| {
         let line = e.span().map(|s| line_of_offset(text, s.start));
         let message = format!("{}{}", e.message(), array_table_hint(text));
         ScenarioError { field: None, line, column: None, message, file: None }
     })?;
-    // The span-preserving tree is rebuilt only on a refusal: keeping it alongside the
-    // deserialiser would cost a copy of the whole document on every successful load.
-    let spans = || toml::de::DeTable::parse(text).ok();
-    let raw = RawScenario::deserialize(de).map_err(|e| {
+    RawScenario::deserialize(de).map_err(|e| {
         let offset = e.span().map(|s| s.start);
         let field = match (offset, spans()) {
             (Some(o), Some(doc)) => path_at(&doc, o).map(|p| p.to_string()),
@@ -774,10 +788,6 @@ fn load_toml(text: &str) -> Result<Scenario, ScenarioError> {
         };
         let line = Some(offset.map_or(1, |o| line_of_offset(text, o)));
         ScenarioError { field, line, column: None, message, file: None }
-    })?;
-    validate(&raw).map_err(|inv| {
-        let line = spans().map_or(1, |doc| line_of_offset(text, offset_of(&doc, &inv.path)));
-        ScenarioError { line: Some(line), ..inv.into_error() }
     })
 }
 
