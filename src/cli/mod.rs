@@ -591,7 +591,7 @@ pub(crate) fn plan_files(
     let stage = |name: &str, bytes: &[u8]| staging.map_or(Ok(()), |s| s.stage(name, bytes));
     let (json, figures) = rayon::join(
         || {
-            let json = json::to_bytes(&json::PlanDoc::new(plan));
+            let json = json::plan_json(plan);
             stage("plan.json", &json).map(|()| json)
         },
         || {

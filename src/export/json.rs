@@ -186,6 +186,54 @@ pub fn to_bytes<T: Serialize>(doc: &T) -> Vec<u8> {
     v
 }
 
+/// `doc` as [`to_bytes`] formats it when it is the value of a member of a top-level object
+/// (no trailing newline).
+fn member_bytes<T: Serialize + ?Sized>(doc: &T) -> Vec<u8> {
+    let mut v = Vec::new();
+    doc.serialize(&mut serde_json::Serializer::with_formatter(&mut v, super::pretty::Pretty::nested(1)))
+        .expect("documents serialise");
+    v
+}
+
+/// plan.json: the bytes of [`to_bytes`] of [`PlanDoc::new`], with its members made and
+/// formatted in parallel (at 20,000 threats the document is 31 MB; its graph, routes and pattern
+/// table are the largest members).
+pub fn plan_json(p: &crate::decide::MissionPlan) -> Vec<u8> {
+    use rayon::prelude::*;
+    let tri = &p.planner.triangulation;
+    let d = &p.decision;
+    let g = &d.paths.graph;
+    let proj = p.scenario.origin.map(Projection::new);
+    let proj = proj.as_ref();
+    // In PlanDoc's field order.
+    let members: [(&str, &(dyn Fn() -> Vec<u8> + Sync)); 8] = [
+        ("scenario", &|| member_bytes(&p.scenario)),
+        ("notes", &|| member_bytes(&plan_notes(p))),
+        ("triangulation", &|| member_bytes(&TriangulationDoc::new(tri, g).locate(proj))),
+        ("graph", &|| member_bytes(&GraphDoc::new(tri, g).locate(proj))),
+        ("costs", &|| member_bytes(&CostsDoc::new(&d.paths.costs))),
+        ("assignment", &|| {
+            member_bytes(&AssignmentDoc::new(&p.scenario, d, &p.patterns, p.patterns_missing.as_ref(), p.solver))
+        }),
+        ("timings", &|| member_bytes(&p.timings)),
+        ("routes", &|| {
+            let routes: Vec<RouteDoc<'_>> = d.routes.par_iter().map(|r| RouteDoc::new(&p.scenario, r)).collect();
+            member_bytes(&routes)
+        }),
+    ];
+    let parts: Vec<Vec<u8>> = members.par_iter().map(|(_, make)| make()).collect();
+    let mut out = Vec::with_capacity(parts.iter().map(|b| b.len() + 32).sum::<usize>() + 4);
+    out.push(b'{');
+    for (i, ((name, _), bytes)) in members.iter().zip(&parts).enumerate() {
+        out.extend_from_slice(if i == 0 { b"\n  \"" } else { b",\n  \"" });
+        out.extend_from_slice(name.as_bytes());
+        out.extend_from_slice(b"\": ");
+        out.extend_from_slice(bytes);
+    }
+    out.extend_from_slice(b"\n}\n");
+    out
+}
+
 /// `timings` as in FORMATS.md.
 pub type TimingsDoc = Timings;
 
@@ -361,6 +409,25 @@ impl<'a> PlanDoc<'a> {
             assignment: AssignmentDoc::new(&p.scenario, d, &p.patterns, p.patterns_missing.as_ref(), p.solver),
             timings: p.timings,
             routes: d.routes.iter().map(|r| RouteDoc::new(&p.scenario, r)).collect(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::decide::{PlanOptions, plan_mission_with};
+
+    #[test]
+    fn plan_json_in_parallel_is_the_documents_bytes() {
+        let geo = crate::scenario::load_file(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/geo/small.toml")))
+            .expect("loads");
+        let generated = crate::generate::generate(&crate::generate::GenerateParams { threats: 300, seed: 2, ..Default::default() })
+            .expect("generates");
+        for s in [crate::scenario::paper(), geo, generated] {
+            let p = plan_mission_with(&s, &PlanOptions::default()).expect("plans");
+            let (a, b) = (plan_json(&p), to_bytes(&PlanDoc::new(&p)));
+            assert!(a == b, "{}: plan_json differs from to_bytes(PlanDoc)", s.name);
         }
     }
 }

@@ -45,6 +45,12 @@ pub struct Pretty {
 }
 
 impl Pretty {
+    /// The formatter for a value that sits `levels` objects deep in a document (a member's value
+    /// formatted on its own): its bytes are those it has in place.
+    pub fn nested(levels: usize) -> Pretty {
+        Pretty { open: vec![Open::Object { has_value: true }; levels] }
+    }
+
     /// A line break and the indentation of the current level.
     fn line<W: ?Sized + io::Write>(&self, w: &mut W) -> io::Result<()> {
         let level = self.open.len();

@@ -77,7 +77,7 @@ impl Mission {
 
     /// `plan.json` of the t = 0 plan.
     pub fn plan_json(&self) -> Arc<Vec<u8>> {
-        self.plan_json.get_or_init(|| Arc::new(json::to_bytes(&json::PlanDoc::new(self.plan())))).clone()
+        self.plan_json.get_or_init(|| Arc::new(json::plan_json(self.plan()))).clone()
     }
 
     /// `sim.json`.
