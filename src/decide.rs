@@ -527,7 +527,7 @@ impl Planner {
                 let route = build_route(
                     tri,
                     &graph.no_fly,
-                    &no_fly_index,
+                    no_fly_index,
                     scenario,
                     agent,
                     targets[col],

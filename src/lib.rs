@@ -9,6 +9,9 @@
 //! [`assignment`] → [`trajectory`] → [`sim`] → [`export`]; [`geo`] maps local metres to WGS84.
 //! [`batch`] runs many seeded missions with attrition on top of them.
 
+// `!(x > 0.0)` rather than `x <= 0.0` is this crate's test that also refuses NaN: on purpose.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod airspace;
 pub mod assignment;
 pub mod batch;

@@ -241,7 +241,7 @@ impl FlowWork {
             }
         }
         if let Loads::Convex { .. } = loads {
-            if self.load[..k].iter().any(|&l| l == 0) {
+            if self.load[..k].contains(&0) {
                 return false;
             }
         }

@@ -652,7 +652,7 @@ impl<'p> PatternSolver<'p> {
             }
         }
         // No part on t, if enough targets remain.
-        if nt - depth - 1 >= self.parts_left {
+        if nt - depth > self.parts_left {
             self.dfs(cost, depth + 1);
         }
         self.decided[t] = false;

@@ -528,7 +528,7 @@ impl LiveGraph {
             .zip(found.par_iter())
             .map(|((agent, st), f)| {
                 let (col, mids, w, _) = f.as_ref()?;
-                Some((build_route(tri, no_fly, &no_fly_index, scenario, agent, targets[*col], mids, st, &goals[*col], false), *w))
+                Some((build_route(tri, no_fly, no_fly_index, scenario, agent, targets[*col], mids, st, &goals[*col], false), *w))
             })
             .collect();
         let trajectories_s = clock.elapsed().as_secs_f64();

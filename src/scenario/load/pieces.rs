@@ -188,9 +188,8 @@ mod tests {
         for text in &cases {
             // Whatever the whole file's parse says, the pieces never claim another answer.
             for pieces in 1..5 {
-                match parse(text, pieces) {
-                    Some(p) => assert_eq!(Some(p), whole(text), "{text}"),
-                    None => {}
+                if let Some(p) = parse(text, pieces) {
+                    assert_eq!(Some(p), whole(text), "{text}");
                 }
             }
         }

@@ -5,6 +5,7 @@ use super::*;
 use crate::trajectory::{TrajectoryError, check_pieces};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
+use std::f64::consts::PI;
 
 fn config(cases: u32, seed: u64) -> Config {
     Config { cases, rng_seed: RngSeed::Fixed(seed), failure_persistence: None, ..Config::default() }
@@ -172,7 +173,7 @@ proptest! {
     /// Corridor trajectories on random channels: start at the pose, pass every window in order,
     /// respect r_min, join, end at the target, never shorter than the pulled polyline.
     #[test]
-    fn corridor_trajectory_is_valid((start, portals, target) in channel(), psi in -3.14..3.14f64, r in 30.0..400.0f64) {
+    fn corridor_trajectory_is_valid((start, portals, target) in channel(), psi in -PI..PI, r in 30.0..400.0f64) {
         let pose = Pose::new(start, psi);
         let c = corridor_route(pose, &portals, target, r, &OpenAirspace);
         check_route(pose, &portals, target, r, &c)?;
@@ -181,7 +182,7 @@ proptest! {
     /// Whenever the rounded pulled polyline is itself feasible and inside the region, the
     /// corridor trajectory has no keep-out length either.
     #[test]
-    fn feasible_fillet_means_no_keep_out((start, portals, target) in channel(), psi in -3.14..3.14f64, r in 30.0..400.0f64, margin in 0.0..800.0f64) {
+    fn feasible_fillet_means_no_keep_out((start, portals, target) in channel(), psi in -PI..PI, r in 30.0..400.0f64, margin in 0.0..800.0f64) {
         let pose = Pose::new(start, psi);
         let k = portals.len() as f64;
         let region = RectAirspace { min: Vec2::new(-margin, -700.0 - margin), max: Vec2::new((k + 1.0) * 300.0 + margin, 700.0 + margin) };
