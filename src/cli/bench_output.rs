@@ -91,6 +91,15 @@ fn process(s: &uavcoop::scenario::Scenario, dir: &std::path::Path, runs: usize) 
         v[v.len() / 2]
     };
     let (wall, total) = (med(wall), med(total));
+    // The process reads the scenario before planning: that is part of the whole too.
+    let mut read = Vec::new();
+    for _ in 0..runs.max(1) {
+        let clock = Instant::now();
+        uavcoop::scenario::load_file(&scenario)?;
+        read.push(clock.elapsed().as_secs_f64());
+    }
+    let bytes = std::fs::metadata(&scenario)?.len();
+    println!("  reading the scenario ({:.1} MB) {:>7.1} ms (in this process)", bytes as f64 / 1e6, 1e3 * med(read));
     println!(
         "  the `uavcoop plan` process  {:>9.1} ms   its timings.total {:>9.1} ms   whole / planning: {:.2}",
         1e3 * wall,
