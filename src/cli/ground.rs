@@ -152,7 +152,7 @@ pub fn bench(threats: usize, uavs: usize, targets: usize, runs: usize, seed: u64
         memory_t.push(clock.elapsed().as_secs_f64());
         drop(from_memory);
         let clock = Instant::now();
-        let json = uavcoop::export::json::to_bytes(&uavcoop::export::json::PlanDoc::new(&plan));
+        let json = uavcoop::export::json::plan_json(&plan);
         json_t.push(clock.elapsed().as_secs_f64());
         json_len = json.len();
         drop(plan);

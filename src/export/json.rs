@@ -195,31 +195,22 @@ fn member_bytes<T: Serialize + ?Sized>(doc: &T) -> Vec<u8> {
     v
 }
 
-/// plan.json: the bytes of [`to_bytes`] of [`PlanDoc::new`], with its members made and
-/// formatted in parallel (at 20,000 threats the document is 31 MB; its graph, routes and pattern
-/// table are the largest members).
+/// plan.json: the bytes of [`to_bytes`] of [`PlanDoc::new`], with its members formatted in
+/// parallel (at 20,000 threats the document is 31 MB; its graph, routes and pattern table are
+/// the largest members).
 pub fn plan_json(p: &crate::decide::MissionPlan) -> Vec<u8> {
     use rayon::prelude::*;
-    let tri = &p.planner.triangulation;
-    let d = &p.decision;
-    let g = &d.paths.graph;
-    let proj = p.scenario.origin.map(Projection::new);
-    let proj = proj.as_ref();
+    let doc = PlanDoc::new(p);
     // In PlanDoc's field order.
     let members: [(&str, &(dyn Fn() -> Vec<u8> + Sync)); 8] = [
-        ("scenario", &|| member_bytes(&p.scenario)),
-        ("notes", &|| member_bytes(&plan_notes(p))),
-        ("triangulation", &|| member_bytes(&TriangulationDoc::new(tri, g).locate(proj))),
-        ("graph", &|| member_bytes(&GraphDoc::new(tri, g).locate(proj))),
-        ("costs", &|| member_bytes(&CostsDoc::new(&d.paths.costs))),
-        ("assignment", &|| {
-            member_bytes(&AssignmentDoc::new(&p.scenario, d, &p.patterns, p.patterns_missing.as_ref(), p.solver))
-        }),
-        ("timings", &|| member_bytes(&p.timings)),
-        ("routes", &|| {
-            let routes: Vec<RouteDoc<'_>> = d.routes.par_iter().map(|r| RouteDoc::new(&p.scenario, r)).collect();
-            member_bytes(&routes)
-        }),
+        ("scenario", &|| member_bytes(doc.scenario)),
+        ("notes", &|| member_bytes(&doc.notes)),
+        ("triangulation", &|| member_bytes(&doc.triangulation)),
+        ("graph", &|| member_bytes(&doc.graph)),
+        ("costs", &|| member_bytes(&doc.costs)),
+        ("assignment", &|| member_bytes(&doc.assignment)),
+        ("timings", &|| member_bytes(&doc.timings)),
+        ("routes", &|| member_bytes(&doc.routes)),
     ];
     let parts: Vec<Vec<u8>> = members.par_iter().map(|(_, make)| make()).collect();
     let mut out = Vec::with_capacity(parts.iter().map(|b| b.len() + 32).sum::<usize>() + 4);
@@ -394,21 +385,31 @@ pub struct PlanDoc<'a> {
 }
 
 impl<'a> PlanDoc<'a> {
-    /// The document of a t = 0 plan.
+    /// The document of a t = 0 plan (its large members made in parallel).
     pub fn new(p: &'a crate::decide::MissionPlan) -> Self {
+        use rayon::prelude::*;
         let tri = &p.planner.triangulation;
         let d = &p.decision;
         let g = &d.paths.graph;
         let proj = p.scenario.origin.map(Projection::new);
+        let ((triangulation, graph), (assignment, routes)) = rayon::join(
+            || rayon::join(|| TriangulationDoc::new(tri, g).locate(proj.as_ref()), || GraphDoc::new(tri, g).locate(proj.as_ref())),
+            || {
+                rayon::join(
+                    || AssignmentDoc::new(&p.scenario, d, &p.patterns, p.patterns_missing.as_ref(), p.solver),
+                    || d.routes.par_iter().map(|r| RouteDoc::new(&p.scenario, r)).collect(),
+                )
+            },
+        );
         PlanDoc {
             scenario: &p.scenario,
             notes: plan_notes(p),
-            triangulation: TriangulationDoc::new(tri, g).locate(proj.as_ref()),
-            graph: GraphDoc::new(tri, g).locate(proj.as_ref()),
+            triangulation,
+            graph,
             costs: CostsDoc::new(&d.paths.costs),
-            assignment: AssignmentDoc::new(&p.scenario, d, &p.patterns, p.patterns_missing.as_ref(), p.solver),
+            assignment,
             timings: p.timings,
-            routes: d.routes.iter().map(|r| RouteDoc::new(&p.scenario, r)).collect(),
+            routes,
         }
     }
 }

@@ -138,7 +138,7 @@ impl PyPlan {
     /// `timings`).
     fn to_json(&self, py: Python<'_>) -> String {
         let p = self.inner.clone();
-        py.detach(move || String::from_utf8(json::to_bytes(&json::PlanDoc::new(&p))).unwrap_or_default())
+        py.detach(move || String::from_utf8(json::plan_json(&p)).unwrap_or_default())
     }
 
     /// Paper Fig. 10 (planned trajectories over the triangulation) as SVG, for Jupyter.
