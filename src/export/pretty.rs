@@ -103,9 +103,6 @@ impl Formatter for Pretty {
             _ => w.write_all(b", "),
         }
     }
-    fn end_array_value<W: ?Sized + io::Write>(&mut self, _w: &mut W) -> io::Result<()> {
-        Ok(())
-    }
     fn begin_object<W: ?Sized + io::Write>(&mut self, w: &mut W) -> io::Result<()> {
         self.container_begins(w)?;
         self.open.push(Open::Object { has_value: false });
@@ -128,9 +125,6 @@ impl Formatter for Pretty {
     }
     fn begin_object_value<W: ?Sized + io::Write>(&mut self, w: &mut W) -> io::Result<()> {
         w.write_all(b": ")
-    }
-    fn end_object_value<W: ?Sized + io::Write>(&mut self, _w: &mut W) -> io::Result<()> {
-        Ok(())
     }
 }
 

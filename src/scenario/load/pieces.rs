@@ -38,9 +38,8 @@ const CUT: &str = "[[threat]]";
 /// `text` parsed in about `pieces` pieces after its head, if every piece parses and they join
 /// without conflict (see the module documentation); `None` tells the caller to parse it whole.
 pub fn parse(text: &str, pieces: usize) -> Option<RawScenario> {
-    let cuts = cuts(text, pieces.max(1));
-    let first = *cuts.first()?;
-    let mut bounds = cuts.clone();
+    let mut bounds = cuts(text, pieces.max(1));
+    let first = *bounds.first()?;
     bounds.push(text.len());
     let head = &text[..first];
     let (head, rest) = rayon::join(
@@ -80,16 +79,15 @@ fn cuts(text: &str, pieces: usize) -> Vec<usize> {
             at += text[at..].find('\n')? + 1;
         }
     };
-    let line_start = |at: usize| text[..at].rfind('\n').map_or(0, |i| i + 1);
     let Some(first) = next(0) else { return Vec::new() };
     let mut cuts = vec![first];
     let step = (text.len() - first) / pieces;
     for k in 1..pieces {
+        // From the line after the one holding the goal ('\n' is one byte: the next is a line
+        // start and a char boundary).
         let goal = first + k * step;
-        let from = if text.is_char_boundary(goal) { goal } else { (goal..text.len()).find(|&i| text.is_char_boundary(i)).unwrap_or(text.len()) };
-        // From the start of the line holding the goal, or the next line.
-        let from = if line_start(from) == from { from } else { from + text[from..].find('\n').map_or(text.len() - from, |i| i + 1) };
-        match next(from) {
+        let Some(nl) = text.as_bytes()[goal..].iter().position(|&b| b == b'\n') else { break };
+        match next(goal + nl + 1) {
             Some(c) if c > *cuts.last().expect("non-empty") => cuts.push(c),
             Some(_) => {}
             None => break,
