@@ -421,6 +421,19 @@ impl ThreatField {
         (side + tree.direct_all(p), stats)
     }
 
+    /// Calls `f(position, strength)` for every threat of positive strength inside the box
+    /// `[x_min, y_min, x_max, y_max]` (m): the tree's in tree order, then the side list's.
+    pub fn for_each_threat_in_box(&self, b: [f64; 4], mut f: impl FnMut(Vec2, f64)) {
+        if let Some(tree) = &self.tree {
+            tree.for_each_in_box(b, &mut f);
+        }
+        for ((&x, &y), &s) in self.side_x.iter().zip(&self.side_y).zip(&self.side_s) {
+            if x >= b[0] && x <= b[2] && y >= b[1] && y <= b[3] {
+                f(Vec2::new(x, y), s);
+            }
+        }
+    }
+
     /// [`cost`](Self::cost) at every point, to the same guarantee, in parallel (rayon). Batches
     /// of at least 4096 points are evaluated in groups of nearby points sharing one traversal
     /// (module docs, "Groups of queries"): a value then depends on its point and its group, so it

@@ -298,6 +298,37 @@ impl Tree {
         self.nodes.len()
     }
 
+    /// Calls `f(position, strength)` for every threat of the tree inside the box
+    /// `[x_min, y_min, x_max, y_max]` (m), in tree order. Visits only nodes whose disc meets the
+    /// box: `O(log n + k)` for `k` threats in or near it.
+    pub(crate) fn for_each_in_box(&self, b: [f64; 4], mut f: impl FnMut(Vec2, f64)) {
+        let mut stack = [0u32; STACK];
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            let node = &self.nodes[stack[sp] as usize];
+            // Distance from the node's centre to the box, against its radius.
+            let dx = (b[0] - node.cx).max(node.cx - b[2]).max(0.0);
+            let dy = (b[1] - node.cy).max(node.cy - b[3]).max(0.0);
+            if dx * dx + dy * dy > node.radius * node.radius {
+                continue;
+            }
+            if node.right == 0 {
+                for k in node.start as usize..node.end as usize {
+                    let (x, y) = (self.xs[k], self.ys[k]);
+                    if x >= b[0] && x <= b[2] && y >= b[1] && y <= b[3] {
+                        f(Vec2::new(x, y), self.ss[k]);
+                    }
+                }
+                continue;
+            }
+            let i = stack[sp] as usize;
+            stack[sp] = node.right;
+            stack[sp + 1] = (i + 1) as u32;
+            sp += 2;
+        }
+    }
+
     /// Eq. 1 by direct summation over all threats of the tree.
     pub(crate) fn direct_all(&self, p: Vec2) -> f64 {
         self.kernel.direct(&self.xs, &self.ys, &self.ss, p)

@@ -85,21 +85,30 @@ fn gk15(f: &[f64; PANEL_NODES], a: f64, b: f64) -> (f64, f64) {
     (k * h, ((k - g) * h).abs())
 }
 
-/// `∫_a^b f` by globally adaptive Gauss–Kronrod (7, 15) to relative tolerance `rel_tol`:
-/// (value, error estimate).
+/// `∫_a^b f` by globally adaptive Gauss–Kronrod (7, 15) to relative tolerance `rel_tol`,
+/// starting from `initial_panels` equal panels: (value, error estimate).
 pub fn integrate(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, rel_tol: f64, initial_panels: usize) -> (f64, f64) {
-    integrate_panels(|x, out| *out = x.map(&mut f), a, b, rel_tol, initial_panels)
+    let breaks = uniform_breaks(a, b, initial_panels);
+    integrate_panels(|x, out| *out = x.map(&mut f), &breaks, rel_tol)
 }
 
-/// [`integrate`] with the integrand evaluated a panel at a time: `f(nodes, values)` fills the
+/// `n` (at least 1, at most [`EXPOSURE_MAX_PANELS`]) equal panels of `[a, b]`: their `n + 1` ends.
+fn uniform_breaks(a: f64, b: f64, n: usize) -> Vec<f64> {
+    let n = n.clamp(1, EXPOSURE_MAX_PANELS);
+    let mut v: Vec<f64> = (0..n).map(|i| a + (b - a) * i as f64 / n as f64).collect();
+    v.push(b);
+    v
+}
+
+/// [`integrate`] over the initial panels between consecutive `breaks` (ascending, first `a`,
+/// last `b`), with the integrand evaluated a panel at a time: `f(nodes, values)` fills the
 /// values at the panel's [`PANEL_NODES`] nodes (so that they can be evaluated together).
 pub fn integrate_panels(
     mut f: impl FnMut(&[f64; PANEL_NODES], &mut [f64; PANEL_NODES]),
-    a: f64,
-    b: f64,
+    breaks: &[f64],
     rel_tol: f64,
-    initial_panels: usize,
 ) -> (f64, f64) {
+    let (Some(&a), Some(&b)) = (breaks.first(), breaks.last()) else { return (0.0, 0.0) };
     if !(b > a) {
         return (0.0, 0.0);
     }
@@ -108,13 +117,12 @@ pub fn integrate_panels(
         f(&panel_nodes(lo, hi), &mut values);
         gk15(&values, lo, hi)
     };
-    let n0 = initial_panels.clamp(1, EXPOSURE_MAX_PANELS);
-    let mut panels: Vec<(f64, f64, f64, f64)> = Vec::with_capacity(n0 + 16);
-    for i in 0..n0 {
-        let lo = a + (b - a) * i as f64 / n0 as f64;
-        let hi = if i + 1 == n0 { b } else { a + (b - a) * (i + 1) as f64 / n0 as f64 };
-        let (v, e) = panel(lo, hi);
-        panels.push((lo, hi, v, e));
+    let mut panels: Vec<(f64, f64, f64, f64)> = Vec::with_capacity(breaks.len() + 16);
+    for w in breaks.windows(2) {
+        if w[1] > w[0] {
+            let (v, e) = panel(w[0], w[1]);
+            panels.push((w[0], w[1], v, e));
+        }
     }
     loop {
         let total: f64 = panels.iter().map(|p| p.2).sum();
@@ -139,14 +147,72 @@ pub fn integrate_panels(
     }
 }
 
+/// A threat passing within this fraction of an initial panel's length of the piece gets panel
+/// ends graded around its closest approach ([`close_pass_breaks`]).
+pub const CLOSE_PASS_FRACTION: f64 = 0.125;
+/// Ratio of the graded panel lengths around a close pass: `4 d, 16 d, 64 d, …` either side of
+/// the closest approach at distance `d`, up to the initial panel's length.
+const CLOSE_PASS_GRADING: f64 = 4.0;
+
+/// Panel ends of `[s0, s1]` along `piece` for [`piece_exposure`]: equal panels of at most
+/// [`EXPOSURE_PANEL_LENGTH`], plus, for every threat whose closest approach `d` to the stretch is
+/// under [`CLOSE_PASS_FRACTION`] of that length, ends at the closest approach and at `4 d`,
+/// `16 d`, … either side of it.
+///
+/// Why: `s / d(s)^4` peaks there with a width of about `d`. Equal panels alone put their
+/// nodes tens of metres apart, and in a field whose other threats dominate the panel's value a
+/// peak a few metres wide between two nodes barely moves the Kronrod–Gauss difference, so the
+/// adaptive rule accepted panels that had missed most of a close pass (a third of the integral
+/// on an 8 km piece passing 0.2 m from a threat). On graded panels the peak is resolved from
+/// the start, each panel a few times its distance from the peak long.
+fn close_pass_breaks(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> Vec<f64> {
+    let n = ((s1 - s0) / EXPOSURE_PANEL_LENGTH).ceil().max(1.0) as usize;
+    let mut breaks = uniform_breaks(s0, s1, n);
+    let h = (s1 - s0) / n as f64;
+    let reach = CLOSE_PASS_FRACTION * h;
+    // A box around the stretch, widened by the reach: every threat that close lies in it.
+    let sub = Piece { start: piece.pose_at(s0).position, heading: piece.pose_at(s0).heading, length: s1 - s0, ..*piece };
+    let b = crate::trajectory::corridor::piece_box(&sub);
+    let b = [b[0] - reach, b[1] - reach, b[2] + reach, b[3] + reach];
+    let before = breaks.len();
+    // An arc of more than one turn (a holding circle) passes a threat once per turn.
+    let turn = if piece.curvature == 0.0 { f64::INFINITY } else { std::f64::consts::TAU / piece.curvature.abs() };
+    field.for_each_threat_in_box(b, |p, _| {
+        let mut lo = s0;
+        while lo < s1 && breaks.len() < EXPOSURE_MAX_PANELS / 2 {
+            let hi = (lo + turn).min(s1);
+            let (s, d) = piece.closest_approach(p, lo, hi);
+            lo = hi;
+            // d = 0: the track runs through the threat; its exposure is infinite whatever the
+            // panels, and a panel end there would hide the pole from every node.
+            if !(d < reach && d > 0.0) {
+                continue;
+            }
+            breaks.push(s);
+            let mut w = CLOSE_PASS_GRADING * d;
+            while w < h {
+                breaks.extend([s - w, s + w].into_iter().filter(|&x| x > s0 && x < s1));
+                w *= CLOSE_PASS_GRADING;
+            }
+        }
+    });
+    if breaks.len() > before {
+        breaks.retain(|&x| x >= s0 && x <= s1);
+        breaks.sort_by(f64::total_cmp);
+        breaks.dedup();
+    }
+    breaks
+}
+
 /// `∫ J ds` (1/m³ · m, strength units) along `piece` from arc length `s0` to `s1` (m), to
 /// [`EXPOSURE_REL_TOL`]. Divide by the speed for `∫ J dt`. The nodes of each panel are
-/// evaluated together ([`ThreatField::costs_group`]: one traversal of the field's tree).
+/// evaluated together ([`ThreatField::costs_group`]: one traversal of the field's tree); the
+/// initial panels are graded around close passes ([`close_pass_breaks`]).
 pub fn piece_exposure(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> f64 {
-    if field.is_empty() {
+    if field.is_empty() || !(s1 > s0) {
         return 0.0;
     }
-    let n = ((s1 - s0) / EXPOSURE_PANEL_LENGTH).ceil().max(1.0) as usize;
+    let breaks = close_pass_breaks(field, piece, s0, s1);
     let mut points = [crate::geom::Vec2::ZERO; PANEL_NODES];
     let f = |s: &[f64; PANEL_NODES], out: &mut [f64; PANEL_NODES]| {
         for (p, &s) in points.iter_mut().zip(s) {
@@ -154,7 +220,7 @@ pub fn piece_exposure(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> f
         }
         field.costs_group(&points, out);
     };
-    integrate_panels(f, s0, s1, EXPOSURE_REL_TOL, n).0
+    integrate_panels(f, &breaks, EXPOSURE_REL_TOL).0
 }
 
 #[cfg(test)]
@@ -183,5 +249,101 @@ mod tests {
         let want = 2.0 * (prim(500.0) - prim(-500.0));
         let got = piece_exposure(&field, &line, 0.0, 1000.0);
         assert!(((got - want) / want).abs() < 1e-6, "{got} vs {want}");
+    }
+}
+
+#[cfg(test)]
+mod close_pass_tests {
+    use super::*;
+    use crate::field::threat_cost_direct;
+    use crate::geom::{Pose, Vec2};
+    use crate::scenario::Threat;
+    use crate::trajectory::Construction;
+    use rand::{Rng, SeedableRng};
+
+    /// `∫_0^len s / ((x - x0)² + a²)² dx` (a line along +x, a threat at `(x0, ±a)`): closed form.
+    fn pass(len: f64, x0: f64, a: f64, s: f64) -> f64 {
+        let prim = |x: f64| x / (2.0 * a * a * (x * x + a * a)) + (x / a).atan() / (2.0 * a.powi(3));
+        s * (prim(len - x0) - prim(-x0))
+    }
+
+    /// A straight pass at 0.3 m to 100 m from one threat, anywhere along pieces of 0.7 to 20 km,
+    /// between two rows of threats that dominate the integrand away from the pass: within the
+    /// tolerance of the closed form.
+    #[test]
+    fn close_straight_passes_match_the_closed_form() {
+        for &len in &[700.0, 2000.0, 8000.0, 20000.0] {
+            let mut rows = Vec::new();
+            let mut x = -1000.0;
+            while x < len + 1000.0 {
+                rows.push(Threat { position: Vec2::new(x, 400.0), strength: 1.0 });
+                rows.push(Threat { position: Vec2::new(x + 150.0, -400.0), strength: 1.0 });
+                x += 300.0;
+            }
+            for &d in &[0.3, 2.0, 10.0, 40.0, 100.0] {
+                for k in 0..12 {
+                    let x0 = (k as f64 + 0.37) / 12.0 * len;
+                    let mut th = rows.clone();
+                    th.push(Threat { position: Vec2::new(x0, d), strength: 1.5 });
+                    let field = ThreatField::new(&th);
+                    let line = Piece::new(Pose::new(Vec2::ZERO, 0.0), len, 0.0, Construction::Eq6);
+                    let want: f64 = th.iter().map(|t| pass(len, t.position.x, t.position.y.abs(), t.strength)).sum();
+                    let got = piece_exposure(&field, &line, 0.0, len);
+                    let e = ((got - want) / want).abs();
+                    assert!(e < 2.0 * EXPOSURE_REL_TOL, "len {len}, pass at {d} m, x0 {x0}: {got} vs {want} ({e:.2e})");
+                }
+            }
+        }
+    }
+
+    /// Random lines and arcs (arcs of up to five turns: holding circles) through 2,000 random
+    /// threats, some passing within centimetres of one: against a reference summed directly and
+    /// integrated to 1e-11 from 4 m panels. Before the graded panels, an arc passing 0.09 m from
+    /// a threat on each of its turns came out 17 % short.
+    #[test]
+    fn random_pieces_through_a_field_match_a_fine_reference() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let th: Vec<Threat> = (0..2000)
+            .map(|_| Threat {
+                position: Vec2::new(rng.random_range(0.0..8000.0), rng.random_range(0.0..8000.0)),
+                strength: rng.random_range(0.5..2.0),
+            })
+            .collect();
+        let field = ThreatField::new(&th);
+        for k in 0..150 {
+            let len = rng.random_range(100.0..8000.0);
+            let kappa = if k % 2 == 0 { 0.0 } else { rng.random_range(-0.01..0.01) };
+            let start = Pose::new(Vec2::new(rng.random_range(1000.0..7000.0), rng.random_range(1000.0..7000.0)), rng.random_range(-3.0..3.0));
+            let p = Piece::new(start, len, kappa, Construction::Eq6);
+            if k % 3 != 0 {
+                // Most cheaply: only the pieces the generator put near a threat are checked.
+                let d = th.iter().map(|t| p.closest_approach(t.position, 0.0, len).1).fold(f64::INFINITY, f64::min);
+                if d > 5.0 {
+                    continue;
+                }
+            }
+            let got = piece_exposure(&field, &p, 0.0, len);
+            let (want, _) = integrate(|s| threat_cost_direct(&th, p.pose_at(s).position), 0.0, len, 1e-11, (len / 4.0) as usize);
+            let e = ((got - want) / want).abs();
+            assert!(e < 2.0 * EXPOSURE_REL_TOL, "piece {k} (length {len}, curvature {kappa}): {got} vs {want} ({e:.2e})");
+        }
+    }
+
+    /// [`Piece::closest_approach`] against dense sampling, on lines and arcs of up to 13 turns.
+    #[test]
+    fn closest_approach_is_the_sampled_minimum() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        for _ in 0..2000 {
+            let len = rng.random_range(10.0..8000.0);
+            let kappa = if rng.random_bool(0.3) { 0.0 } else { rng.random_range(-0.01..0.01) };
+            let start = Pose::new(Vec2::new(rng.random_range(0.0..100.0), rng.random_range(0.0..100.0)), rng.random_range(-3.0..3.0));
+            let p = Piece::new(start, len, kappa, Construction::Eq6);
+            let q = Vec2::new(rng.random_range(-3000.0..3000.0), rng.random_range(-3000.0..3000.0));
+            let s0 = rng.random_range(0.0..0.5 * len);
+            let s1 = rng.random_range(s0..len);
+            let (s, d) = p.closest_approach(q, s0, s1);
+            let sampled = (0..=20_000).map(|i| p.pose_at(s0 + (s1 - s0) * i as f64 / 20_000.0).position.dist(q)).fold(f64::INFINITY, f64::min);
+            assert!(s >= s0 && s <= s1 && d <= sampled + 1e-6 && (p.pose_at(s).position.dist(q) - d).abs() < 1e-9);
+        }
     }
 }

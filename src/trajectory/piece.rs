@@ -147,6 +147,46 @@ impl Piece {
         self.pose_at(self.length)
     }
 
+    /// The arc length `s` in `[s0, s1]` (m) of the piece's point nearest `p`, with that
+    /// distance (m): a local minimum of the distance, which the exposure quadrature uses to place
+    /// its panels around a close pass. For a line, the clamped projection; for an arc, the point
+    /// on the ray from the centre through `p` if the stretch reaches it, else the nearer end (an
+    /// arc of more than a turn reaches every angle; its first such point is taken).
+    pub fn closest_approach(&self, p: Vec2, s0: f64, s1: f64) -> (f64, f64) {
+        let at = |s: f64| (s, self.pose_at(s).position.dist(p));
+        if !(s1 > s0) {
+            return at(s0);
+        }
+        let k = self.curvature;
+        let u = Vec2::from_heading(self.heading);
+        let line_s = (p - self.start).dot(u);
+        // A line, or an arc so flat over the stretch that it is one within rounding.
+        if k == 0.0 || (k * s1.abs().max(s0.abs())).abs() < 1e-9 {
+            return at(line_s.clamp(s0, s1));
+        }
+        let c = self.start + u.perp() / k;
+        let r = p - c;
+        if r.norm2() == 0.0 {
+            return at(s0); // at the centre every point is as near
+        }
+        // The start lies at angle theta0 from the centre; the angle grows by kappa per metre.
+        let theta0 = (self.start - c).heading();
+        let period = std::f64::consts::TAU / k.abs();
+        let mut s = mod2pi(k.signum() * (r.heading() - theta0)) / k.abs();
+        // The first such point at or after s0 (s0 may be negative for an extrapolated stretch).
+        if s < s0 {
+            s += ((s0 - s) / period).ceil() * period;
+        }
+        let ends = if at(s0).1 <= at(s1).1 { at(s0) } else { at(s1) };
+        if s <= s1 {
+            let inner = at(s);
+            if inner.1 <= ends.1 {
+                return inner;
+            }
+        }
+        ends
+    }
+
     /// Arc lengths `s` in `[0, length]` (m) where the piece crosses the full line through `e0`
     /// and `e1`, written into `out`; returns how many (0–2). A piece lying on the line reports
     /// none. Lines are solved exactly; arcs in closed form (`sin(beta) = q`), then polished by
