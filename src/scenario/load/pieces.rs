@@ -50,7 +50,13 @@ pub fn parse(text: &str, pieces: usize) -> Option<RawScenario> {
             Some((keys, raw))
         },
         || -> Option<Vec<RawScenario>> {
-            bounds.par_windows(2).map(|w| toml::from_str::<RawScenario>(&text[w[0]..w[1]]).ok()).collect()
+            bounds
+                .par_windows(2)
+                .map(|w| {
+                    let piece = &text[w[0]..w[1]];
+                    plain_threats(piece).or_else(|| toml::from_str::<RawScenario>(piece).ok())
+                })
+                .collect()
         },
     );
     let ((head_keys, mut raw), rest) = (head?, rest?);
@@ -94,6 +100,84 @@ fn cuts(text: &str, pieces: usize) -> Vec<usize> {
         }
     }
     cuts
+}
+
+/// A piece that holds only threat tables in the plain layout uavcoop writes, read without the
+/// TOML parser (which is most of the time of reading a large scenario): lines `[[threat]]`,
+/// `position = [X, Y]`, `strength = S` (each key at most once per table) and empty lines, with
+/// numbers in the form `-?(0|[1-9][0-9]*)(.[0-9]+)?([eE][+-]?[0-9]+)?`. Anything else, even valid
+/// TOML (comments, other spacing, underscores, `inf`), gives `None`, and the piece goes to the
+/// TOML parser. Every accepted piece is valid TOML whose parse is this value: integers are at
+/// most 18 digits (within `i64`, as TOML requires), and both `i64 as f64` and `f64::from_str`
+/// round the same decimal to the same nearest `f64` that the TOML parser gives.
+fn plain_threats(piece: &str) -> Option<RawScenario> {
+    use super::RawThreat;
+    let mut threats: Vec<RawThreat> = Vec::with_capacity(piece.len() / 48 + 1);
+    for line in piece.split('\n') {
+        if line == CUT {
+            threats.push(RawThreat::default());
+        } else if line.is_empty() {
+            continue;
+        } else if let Some(v) = line.strip_prefix("position = [") {
+            let (x, y) = v.strip_suffix(']')?.split_once(", ")?;
+            let t = threats.last_mut()?;
+            if t.position.is_some() {
+                return None;
+            }
+            t.position = Some(crate::geom::Vec2::new(plain_number(x)?, plain_number(y)?));
+        } else if let Some(v) = line.strip_prefix("strength = ") {
+            let t = threats.last_mut()?;
+            if t.strength.is_some() {
+                return None;
+            }
+            t.strength = Some(plain_number(v)?);
+        } else {
+            return None;
+        }
+    }
+    Some(RawScenario { threat: threats, ..RawScenario::default() })
+}
+
+/// A TOML integer or float in the plain form of [`plain_threats`], as `f64`.
+fn plain_number(v: &str) -> Option<f64> {
+    let b = v.as_bytes();
+    let mut i = usize::from(b.first() == Some(&b'-'));
+    let digits = |i: &mut usize| {
+        let from = *i;
+        while *i < b.len() && b[*i].is_ascii_digit() {
+            *i += 1;
+        }
+        *i - from
+    };
+    let int_from = i;
+    let int = digits(&mut i);
+    if int == 0 || (int > 1 && b[int_from] == b'0') {
+        return None;
+    }
+    let mut float = false;
+    if i < b.len() && b[i] == b'.' {
+        i += 1;
+        if digits(&mut i) == 0 {
+            return None;
+        }
+        float = true;
+    }
+    if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
+        i += 1;
+        if i < b.len() && (b[i] == b'+' || b[i] == b'-') {
+            i += 1;
+        }
+        if digits(&mut i) == 0 {
+            return None;
+        }
+        float = true;
+    }
+    if i != b.len() || (!float && int > 18) {
+        return None;
+    }
+    // An integer is an `i64` in TOML, so `-0` is 0, not -0.0; a float that overflows to an
+    // infinity is refused by the TOML parser.
+    if float { v.parse::<f64>().ok().filter(|x| x.is_finite()) } else { v.parse::<i64>().ok().map(|n| n as f64) }
 }
 
 /// Join `piece` (a piece after the head) into `raw`: arrays of tables appended; any other key
@@ -195,6 +279,61 @@ mod tests {
         assert!(whole(&cases[0]).is_none() && whole(&cases[1]).is_none());
         // No [[threat]] line: nothing to cut.
         assert!(parse(HEAD, 4).is_none());
+    }
+
+    #[test]
+    fn plain_threat_pieces_read_as_the_toml_parser_reads_them() {
+        let plain = [
+            "[[threat]]\nposition = [1.5, -2.25]\nstrength = 1.0\n\n[[threat]]\nstrength = 2\nposition = [0, 3e2]\n",
+            "[[threat]]\n\n[[threat]]\nposition = [-0.0, 1E-3]\n",
+            "[[threat]]\nposition = [123456789012345678, 0.1]\nstrength = 7.25e+1\n",
+            "[[threat]]\nposition = [1.7976931348623157e308, 4.9e-324]\n",
+            "[[threat]]\nposition = [-0, -0.0]\nstrength = 0e05\n",
+            "[[threat]]\nposition = [1e-500, -2.5e-320]\n",
+        ];
+        for p in plain {
+            let fast = plain_threats(p).expect("plain");
+            // Debug shows the sign of a zero, which == does not tell.
+            assert_eq!(format!("{:?}", Some(fast)), format!("{:?}", whole(p)), "{p}");
+        }
+        // Valid TOML in another form, or invalid TOML: left to the parser.
+        let other = [
+            "[[threat]]\nposition = [1_0.0, 2.0]\n",
+            "[[threat]]\nposition = [1.0,2.0]\n",
+            "[[threat]]\nposition = [1.0, 2.0] # near the road\n",
+            "[[threat]]\nstrength = inf\n",
+            "[[threat]]\nstrength = +1.0\n",
+            "[[threat]]\nstrength = 01.0\n",
+            "[[threat]]\nstrength = 1.\n",
+            "[[threat]]\nstrength = 1e\n",
+            "[[threat]]\nstrength = 1234567890123456789\n",
+            "[[threat]]\nstrength = 1e500\n",
+            "[[threat]]\nstrength = 1.0\nstrength = 2.0\n",
+            "[[threat]]\nposition = [1.0, 2.0, 3.0]\n",
+            "[[threat]]\r\nstrength = 1.0\r\n",
+            "[[threat]]\nlat_lon = [1.0, 2.0]\n",
+            "[[threat]]\nstrength = 1.0\n[[popup]]\ntime = 1.0\n",
+            "strength = 1.0\n",
+        ];
+        for p in other {
+            assert_eq!(plain_threats(p), None, "{p}");
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 4000, rng_seed: proptest::test_runner::RngSeed::Fixed(12), failure_persistence: None, ..Default::default() })]
+        /// Random number-like strings: a plain piece the fast reader accepts always equals the
+        /// TOML parser's answer (which then exists).
+        #[test]
+        fn plain_numbers_are_the_toml_parsers_numbers(
+            chars in proptest::collection::vec(proptest::sample::select(vec!['0', '1', '5', '9', '.', 'e', 'E', '-', '+', '_', '3', '0', '0']), 1..24),
+        ) {
+            let v: String = chars.into_iter().collect();
+            let p = format!("[[threat]]\nstrength = {v}\nposition = [{v}, 1.5]\n");
+            if let Some(fast) = plain_threats(&p) {
+                proptest::prop_assert_eq!(format!("{:?}", Some(fast)), format!("{:?}", whole(&p)), "{}", v);
+            }
+        }
     }
 
     proptest::proptest! {
