@@ -579,28 +579,33 @@ fn run(cli: &Cli) -> Result<(), Failure> {
     }
 }
 
-/// The files of a plan: plan.json and the plan's figures (paper Figs. 2, 3, 8, 9, 10). With `staging`, each is staged
-/// there as soon as it is made: plan.json (the largest) goes to the disk while the figures are
-/// still rendering (in parallel among themselves).
+/// The files of a plan: plan.json and the plan's figures (paper Figs. 2, 3, 8, 9, 10). With
+/// `staging`, each is staged there as soon as it is made, by a thread of its own, so that no
+/// rendering thread waits on the disk: plan.json (the largest, about four fifths of the bytes)
+/// is formatted first, on every core, and goes to the disk while the figures render.
 pub(crate) fn plan_files(
     plan: &MissionPlan,
     o: &FigureOptions,
     staging: Option<&export::Staging>,
 ) -> std::io::Result<Vec<(String, Vec<u8>)>> {
-    use rayon::prelude::*;
-    let stage = |name: &str, bytes: &[u8]| staging.map_or(Ok(()), |s| s.stage(name, bytes));
-    let (json, figures) = rayon::join(
-        || {
-            let json = json::plan_json(plan);
-            stage("plan.json", &json).map(|()| json)
-        },
-        || {
-            let figures = svg::plan_figures(plan, o);
-            figures.par_iter().try_for_each(|(n, svg)| stage(n, svg.as_bytes())).map(|()| figures)
-        },
-    );
-    let mut files = vec![("plan.json".to_owned(), json?)];
-    files.extend(figures?.into_iter().map(|(n, svg)| (n.to_owned(), svg.into_bytes())));
+    let json = json::plan_json(plan);
+    let join = |h: std::thread::ScopedJoinHandle<'_, std::io::Result<()>>| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+    let figures = std::thread::scope(|scope| -> std::io::Result<_> {
+        let json_staged = staging.map(|s| scope.spawn(|| s.stage("plan.json", &json)));
+        let figures = svg::plan_figures(plan, o);
+        // Each figure's write and sync on a thread of its own, so that the syncs overlap.
+        let figures_staged = staging.map_or(Ok(()), |s| {
+            std::thread::scope(|inner| {
+                let handles: Vec<_> = figures.iter().map(|(n, svg)| inner.spawn(move || s.stage(n, svg.as_bytes()))).collect();
+                handles.into_iter().map(join).collect::<std::io::Result<()>>()
+            })
+        });
+        // Both joined before the first error is returned.
+        let json_staged = json_staged.map_or(Ok(()), join);
+        json_staged.and(figures_staged).map(|()| figures)
+    })?;
+    let mut files = vec![("plan.json".to_owned(), json)];
+    files.extend(figures.into_iter().map(|(n, svg)| (n.to_owned(), svg.into_bytes())));
     Ok(files)
 }
 
