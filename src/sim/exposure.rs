@@ -6,7 +6,10 @@
 //! the largest error is bisected until the summed error is at most [`EXPOSURE_REL_TOL`] times the
 //! integral (or [`EXPOSURE_MAX_PANELS`] panels are used; the result then still carries its error
 //! estimate). `J` is smooth away from the threats (a UAV never flies through one: waypoints are
-//! midpoints), so the rule converges fast; near a close pass the bisection concentrates there.
+//! midpoints), so the rule converges fast. A close pass is a peak about as wide as its distance,
+//! which equal panels can straddle unseen where other threats dominate the integrand, so the
+//! initial panels are graded around every pass closer than an eighth of a panel
+//! (`close_pass_breaks`); the bisection then refines what remains.
 //!
 //! The 15 nodes of a panel are evaluated together, as one group of the threat field's tree
 //! ([`ThreatField::costs_group`]): one traversal for the panel instead of one per node, about
@@ -148,7 +151,7 @@ pub fn integrate_panels(
 }
 
 /// A threat passing within this fraction of an initial panel's length of the piece gets panel
-/// ends graded around its closest approach ([`close_pass_breaks`]).
+/// ends graded around its closest approach (`close_pass_breaks`).
 pub const CLOSE_PASS_FRACTION: f64 = 0.125;
 /// Ratio of the graded panel lengths around a close pass: `4 d, 16 d, 64 d, …` either side of
 /// the closest approach at distance `d`, up to the initial panel's length.
@@ -207,7 +210,7 @@ fn close_pass_breaks(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> Ve
 /// `∫ J ds` (1/m³ · m, strength units) along `piece` from arc length `s0` to `s1` (m), to
 /// [`EXPOSURE_REL_TOL`]. Divide by the speed for `∫ J dt`. The nodes of each panel are
 /// evaluated together ([`ThreatField::costs_group`]: one traversal of the field's tree); the
-/// initial panels are graded around close passes ([`close_pass_breaks`]).
+/// initial panels are graded around close passes (`close_pass_breaks`).
 pub fn piece_exposure(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> f64 {
     if field.is_empty() || !(s1 > s0) {
         return 0.0;

@@ -4,7 +4,9 @@
 //! a third of planning it. Nearly all of such a file is `[[threat]]` tables, so the text is cut
 //! at lines that are exactly `[[threat]]`: the **head** before the first of them, and pieces of
 //! about equal size after it, each starting with such a line. The pieces are parsed into
-//! [`RawScenario`]s at once (rayon) and joined.
+//! [`RawScenario`]s at once (rayon) and joined. A piece that holds only threat tables in the
+//! plain layout uavcoop itself writes is read by a small line reader ([`plain_threats`]) instead
+//! of the TOML parser: 1.1 MB then reads in about 9 ms instead of 50.
 //!
 //! # Why the join is the whole file's parse
 //!
