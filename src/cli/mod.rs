@@ -588,21 +588,24 @@ pub(crate) fn plan_files(
     o: &FigureOptions,
     staging: Option<&export::Staging>,
 ) -> std::io::Result<Vec<(String, Vec<u8>)>> {
-    let json = json::plan_json(plan);
+    let parts = json::plan_json_parts(plan);
+    let slices: Vec<&[u8]> = parts.iter().map(Vec::as_slice).collect();
     let join = |h: std::thread::ScopedJoinHandle<'_, std::io::Result<()>>| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
-    let figures = std::thread::scope(|scope| -> std::io::Result<_> {
-        let json_staged = staging.map(|s| scope.spawn(|| s.stage("plan.json", &json)));
+    let (json, figures) = std::thread::scope(|scope| -> std::io::Result<_> {
+        let json_staged = staging.map(|s| scope.spawn(|| s.stage_parts("plan.json", &slices)));
         let figures = svg::plan_figures(plan, o);
-        // Each figure's write and sync on a thread of its own, so that the syncs overlap.
-        let figures_staged = staging.map_or(Ok(()), |s| {
-            std::thread::scope(|inner| {
-                let handles: Vec<_> = figures.iter().map(|(n, svg)| inner.spawn(move || s.stage(n, svg.as_bytes()))).collect();
-                handles.into_iter().map(join).collect::<std::io::Result<()>>()
-            })
+        // Each figure's write and sync on a thread of its own, so that the syncs overlap; and
+        // plan.json's parts joined for the caller while the disk works.
+        let (json, figures_staged) = std::thread::scope(|inner| {
+            let handles: Vec<_> = staging
+                .map(|s| figures.iter().map(|(n, svg)| inner.spawn(move || s.stage(n, svg.as_bytes()))).collect())
+                .unwrap_or_default();
+            let json = parts.concat();
+            (json, handles.into_iter().map(join).collect::<std::io::Result<()>>())
         });
         // Both joined before the first error is returned.
         let json_staged = json_staged.map_or(Ok(()), join);
-        json_staged.and(figures_staged).map(|()| figures)
+        json_staged.and(figures_staged).map(|()| (json, figures))
     })?;
     let mut files = vec![("plan.json".to_owned(), json)];
     files.extend(figures.into_iter().map(|(n, svg)| (n.to_owned(), svg.into_bytes())));

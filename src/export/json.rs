@@ -199,6 +199,12 @@ fn member_bytes<T: Serialize + ?Sized>(doc: &T) -> Vec<u8> {
 /// parallel (at 20,000 threats the document is 31 MB; its graph, routes and pattern table are
 /// the largest members).
 pub fn plan_json(p: &crate::decide::MissionPlan) -> Vec<u8> {
+    plan_json_parts(p).concat()
+}
+
+/// [`plan_json`] in consecutive parts (the members and the text between them), so that a writer
+/// can send them to a file without joining them first.
+pub fn plan_json_parts(p: &crate::decide::MissionPlan) -> Vec<Vec<u8>> {
     use rayon::prelude::*;
     let doc = PlanDoc::new(p);
     // In PlanDoc's field order.
@@ -212,17 +218,14 @@ pub fn plan_json(p: &crate::decide::MissionPlan) -> Vec<u8> {
         ("timings", &|| member_bytes(&doc.timings)),
         ("routes", &|| member_bytes(&doc.routes)),
     ];
-    let parts: Vec<Vec<u8>> = members.par_iter().map(|(_, make)| make()).collect();
-    let mut out = Vec::with_capacity(parts.iter().map(|b| b.len() + 32).sum::<usize>() + 4);
-    out.push(b'{');
-    for (i, ((name, _), bytes)) in members.iter().zip(&parts).enumerate() {
-        out.extend_from_slice(if i == 0 { b"\n  \"" } else { b",\n  \"" });
-        out.extend_from_slice(name.as_bytes());
-        out.extend_from_slice(b"\": ");
-        out.extend_from_slice(bytes);
+    let bytes: Vec<Vec<u8>> = members.par_iter().map(|(_, make)| make()).collect();
+    let mut parts = Vec::with_capacity(2 * members.len() + 1);
+    for (i, ((name, _), b)) in members.iter().zip(bytes).enumerate() {
+        parts.push(format!("{}\n  \"{name}\": ", if i == 0 { "{" } else { "," }).into_bytes());
+        parts.push(b);
     }
-    out.extend_from_slice(b"\n}\n");
-    out
+    parts.push(b"\n}\n".to_vec());
+    parts
 }
 
 /// `timings` as in FORMATS.md.

@@ -27,12 +27,19 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 
 /// `bytes` in a temporary file beside `path`, synced to the disk, not yet renamed into place.
 fn staged(path: &Path, bytes: &[u8]) -> std::io::Result<tempfile::NamedTempFile> {
+    staged_parts(path, &[bytes])
+}
+
+/// [`staged`] with the file's bytes given as consecutive parts.
+fn staged_parts(path: &Path, parts: &[&[u8]]) -> std::io::Result<tempfile::NamedTempFile> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
     let mut tmp = tempfile::Builder::new().prefix(".uavcoop-").suffix(".tmp").tempfile_in(dir)?;
-    tmp.write_all(bytes)?;
+    for part in parts {
+        tmp.write_all(part)?;
+    }
     // Temporary files are created 0600; outputs are ordinary files (0644 before the umask).
     #[cfg(unix)]
     {
@@ -75,11 +82,17 @@ impl Staging {
     /// Stage file `name` (relative to the directory; subdirectories are created) with `bytes`.
     /// Safe to call from several threads at once.
     pub fn stage(&self, name: &str, bytes: &[u8]) -> std::io::Result<()> {
+        self.stage_parts(name, &[bytes])
+    }
+
+    /// [`Staging::stage`] with the file's bytes given as consecutive parts (written in order,
+    /// never joined in memory).
+    pub fn stage_parts(&self, name: &str, parts: &[&[u8]]) -> std::io::Result<()> {
         let path = self.dir.join(name);
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent)?;
         }
-        let tmp = staged(&path, bytes)?;
+        let tmp = staged_parts(&path, parts)?;
         self.staged.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push((path, tmp));
         Ok(())
     }
