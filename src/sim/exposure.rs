@@ -166,7 +166,7 @@ const CLOSE_PASS_GRADING: f64 = 4.0;
 /// nodes tens of metres apart, and in a field whose other threats dominate the panel's value a
 /// peak a few metres wide between two nodes barely moves the Kronrod–Gauss difference, so the
 /// adaptive rule accepted panels that had missed most of a close pass (a third of the integral
-/// on an 8 km piece passing 0.2 m from a threat). On graded panels the peak is resolved from
+/// of a 5 km holding arc passing 0.09 m from a threat on each of its five turns). On graded panels the peak is resolved from
 /// the start, each panel a few times its distance from the peak long.
 fn close_pass_breaks(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> Vec<f64> {
     let n = ((s1 - s0) / EXPOSURE_PANEL_LENGTH).ceil().max(1.0) as usize;
@@ -302,7 +302,8 @@ mod close_pass_tests {
     /// Random lines and arcs (arcs of up to five turns: holding circles) through 2,000 random
     /// threats, some passing within centimetres of one: against a reference summed directly and
     /// integrated to 1e-11 from 4 m panels. Before the graded panels, an arc passing 0.09 m from
-    /// a threat on each of its turns came out 17 % short.
+    /// a threat on each of its turns came out a third short (17 % short with panels graded around
+    /// its first turn only).
     #[test]
     fn random_pieces_through_a_field_match_a_fine_reference() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
