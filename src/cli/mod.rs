@@ -589,10 +589,9 @@ pub(crate) fn plan_files(
     staging: Option<&export::Staging>,
 ) -> std::io::Result<Vec<(String, Vec<u8>)>> {
     let parts = json::plan_json_parts(plan);
-    let slices: Vec<&[u8]> = parts.iter().map(Vec::as_slice).collect();
     let join = |h: std::thread::ScopedJoinHandle<'_, std::io::Result<()>>| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
     let (json, figures) = std::thread::scope(|scope| -> std::io::Result<_> {
-        let json_staged = staging.map(|s| scope.spawn(|| s.stage_parts("plan.json", &slices)));
+        let json_staged = staging.map(|s| scope.spawn(|| s.stage_parts("plan.json", &parts)));
         let figures = svg::plan_figures(plan, o);
         // Each figure's write and sync on a thread of its own, so that the syncs overlap; and
         // plan.json's parts joined for the caller while the disk works.
@@ -601,7 +600,7 @@ pub(crate) fn plan_files(
                 .map(|s| figures.iter().map(|(n, svg)| inner.spawn(move || s.stage(n, svg.as_bytes()))).collect())
                 .unwrap_or_default();
             let json = parts.concat();
-            (json, handles.into_iter().map(join).collect::<std::io::Result<()>>())
+            (json, handles.into_iter().try_for_each(join))
         });
         // Both joined before the first error is returned.
         let json_staged = json_staged.map_or(Ok(()), join);

@@ -31,14 +31,14 @@ fn staged(path: &Path, bytes: &[u8]) -> std::io::Result<tempfile::NamedTempFile>
 }
 
 /// [`staged`] with the file's bytes given as consecutive parts.
-fn staged_parts(path: &Path, parts: &[&[u8]]) -> std::io::Result<tempfile::NamedTempFile> {
+fn staged_parts(path: &Path, parts: &[impl AsRef<[u8]>]) -> std::io::Result<tempfile::NamedTempFile> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
     let mut tmp = tempfile::Builder::new().prefix(".uavcoop-").suffix(".tmp").tempfile_in(dir)?;
     for part in parts {
-        tmp.write_all(part)?;
+        tmp.write_all(part.as_ref())?;
     }
     // Temporary files are created 0600; outputs are ordinary files (0644 before the umask).
     #[cfg(unix)]
@@ -87,7 +87,7 @@ impl Staging {
 
     /// [`Staging::stage`] with the file's bytes given as consecutive parts (written in order,
     /// never joined in memory).
-    pub fn stage_parts(&self, name: &str, parts: &[&[u8]]) -> std::io::Result<()> {
+    pub fn stage_parts(&self, name: &str, parts: &[impl AsRef<[u8]>]) -> std::io::Result<()> {
         let path = self.dir.join(name);
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent)?;

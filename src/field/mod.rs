@@ -428,8 +428,9 @@ impl ThreatField {
             tree.for_each_in_box(b, &mut f);
         }
         for ((&x, &y), &s) in self.side_x.iter().zip(&self.side_y).zip(&self.side_s) {
-            if x >= b[0] && x <= b[2] && y >= b[1] && y <= b[3] {
-                f(Vec2::new(x, y), s);
+            let p = Vec2::new(x, y);
+            if tree::in_box(b, p) {
+                f(p, s);
             }
         }
     }

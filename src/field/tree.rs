@@ -315,9 +315,9 @@ impl Tree {
             }
             if node.right == 0 {
                 for k in node.start as usize..node.end as usize {
-                    let (x, y) = (self.xs[k], self.ys[k]);
-                    if x >= b[0] && x <= b[2] && y >= b[1] && y <= b[3] {
-                        f(Vec2::new(x, y), self.ss[k]);
+                    let p = Vec2::new(self.xs[k], self.ys[k]);
+                    if in_box(b, p) {
+                        f(p, self.ss[k]);
                     }
                 }
                 continue;
@@ -569,6 +569,12 @@ impl Tree {
         }
         total * inv_r4
     }
+}
+
+/// Whether `p` lies in the box `[x_min, y_min, x_max, y_max]` (its edges included).
+#[inline(always)]
+pub(crate) fn in_box(b: [f64; 4], p: Vec2) -> bool {
+    p.x >= b[0] && p.x <= b[2] && p.y >= b[1] && p.y <= b[3]
 }
 
 /// Squared distance from `p` to a node's centre (m^2), to order the children.

@@ -174,12 +174,13 @@ fn close_pass_breaks(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> Ve
     let h = (s1 - s0) / n as f64;
     let reach = CLOSE_PASS_FRACTION * h;
     // A box around the stretch, widened by the reach: every threat that close lies in it.
-    let sub = Piece { start: piece.pose_at(s0).position, heading: piece.pose_at(s0).heading, length: s1 - s0, ..*piece };
+    let from = piece.pose_at(s0);
+    let sub = Piece { start: from.position, heading: from.heading, length: s1 - s0, ..*piece };
     let b = crate::trajectory::corridor::piece_box(&sub);
     let b = [b[0] - reach, b[1] - reach, b[2] + reach, b[3] + reach];
     let before = breaks.len();
     // An arc of more than one turn (a holding circle) passes a threat once per turn.
-    let turn = if piece.curvature == 0.0 { f64::INFINITY } else { std::f64::consts::TAU / piece.curvature.abs() };
+    let turn = piece.turn_length();
     field.for_each_threat_in_box(b, |p, _| {
         let mut lo = s0;
         while lo < s1 && breaks.len() < EXPOSURE_MAX_PANELS / 2 {

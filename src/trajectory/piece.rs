@@ -141,6 +141,12 @@ impl Piece {
         )
     }
 
+    /// Arc length of one full turn, `2π / |kappa|` (m); infinite for a line.
+    #[inline]
+    pub fn turn_length(&self) -> f64 {
+        std::f64::consts::TAU / self.curvature.abs()
+    }
+
     /// The pose where the piece ends.
     #[inline]
     pub fn end(&self) -> Pose {
@@ -157,27 +163,25 @@ impl Piece {
         if !(s1 > s0) {
             return at(s0);
         }
-        let k = self.curvature;
-        let u = Vec2::from_heading(self.heading);
-        let line_s = (p - self.start).dot(u);
         // A line, or an arc so flat over the stretch that it is one within rounding.
-        if k == 0.0 || (k * s1.abs().max(s0.abs())).abs() < 1e-9 {
-            return at(line_s.clamp(s0, s1));
-        }
-        let c = self.start + u.perp() / k;
+        let Some(c) = self.center().filter(|_| !((self.curvature * s1.abs().max(s0.abs())).abs() < 1e-9)) else {
+            return at((p - self.start).dot(Vec2::from_heading(self.heading)).clamp(s0, s1));
+        };
         let r = p - c;
+        let (first, last) = (at(s0), at(s1));
+        let ends = if first.1 <= last.1 { first } else { last };
         if r.norm2() == 0.0 {
-            return at(s0); // at the centre every point is as near
+            return first; // at the centre every point is as near
         }
         // The start lies at angle theta0 from the centre; the angle grows by kappa per metre.
+        let k = self.curvature;
         let theta0 = (self.start - c).heading();
-        let period = std::f64::consts::TAU / k.abs();
+        let period = self.turn_length();
         let mut s = mod2pi(k.signum() * (r.heading() - theta0)) / k.abs();
         // The first such point at or after s0 (s0 may be negative for an extrapolated stretch).
         if s < s0 {
             s += ((s0 - s) / period).ceil() * period;
         }
-        let ends = if at(s0).1 <= at(s1).1 { at(s0) } else { at(s1) };
         if s <= s1 {
             let inner = at(s);
             if inner.1 <= ends.1 {
@@ -215,7 +219,7 @@ impl Piece {
             return 0;
         }
         let b1 = q.asin();
-        let period = std::f64::consts::TAU / k.abs();
+        let period = self.turn_length();
         for beta in [b1, PI - b1] {
             let mut s = mod2pi(k.signum() * (beta - alpha)) / k.abs();
             for _ in 0..CROSSING_NEWTON_STEPS {
@@ -255,11 +259,7 @@ impl Piece {
     /// The piece cut into consecutive pieces that each turn by at most one full turn (so each
     /// crosses a line at most twice). A line or an arc of at most one turn is its own only chunk.
     fn chunks(&self) -> impl Iterator<Item = Piece> + '_ {
-        let period = if self.curvature == 0.0 {
-            f64::INFINITY
-        } else {
-            std::f64::consts::TAU / self.curvature.abs()
-        };
+        let period = self.turn_length();
         let n = if self.length <= period { 1 } else { (self.length / period).ceil() as usize };
         (0..n).map(move |i| {
             let s0 = i as f64 * period.min(self.length);
