@@ -196,7 +196,7 @@ fn member_bytes<T: Serialize + ?Sized>(doc: &T) -> Vec<u8> {
 }
 
 /// plan.json: the bytes of [`to_bytes`] of [`PlanDoc::new`], with its members formatted in
-/// parallel (at 20,000 threats the document is 31 MB; its graph, routes and pattern table are
+/// parallel (at 20,000 threats the document is 24 MB; its graph, routes and pattern table are
 /// the largest members).
 pub fn plan_json(p: &crate::decide::MissionPlan) -> Vec<u8> {
     plan_json_parts(p).concat()
