@@ -50,9 +50,23 @@ const FAST_SCALED_MAX: f64 = 4.0e15;
 /// within `|y| 2^-53` of `X`, so if `|y - round(y)| <= 0.5 - |y| 2^-51` then
 /// `|X - round(y)| < 0.5`: `n = round(y)`, with no tie to decide.
 fn push_num_fast(out: &mut String, x: f64, decimals: usize) -> bool {
-    if decimals > FAST_DECIMALS_MAX {
-        return false;
+    // One copy per decimals, so that the divisions by `10^decimals` are by a constant.
+    match decimals {
+        0 => push_num_fast_d::<0>(out, x),
+        1 => push_num_fast_d::<1>(out, x),
+        2 => push_num_fast_d::<2>(out, x),
+        3 => push_num_fast_d::<3>(out, x),
+        4 => push_num_fast_d::<4>(out, x),
+        5 => push_num_fast_d::<5>(out, x),
+        6 => push_num_fast_d::<6>(out, x),
+        _ => false,
     }
+}
+
+/// [`push_num_fast`] with `D` decimals (at most [`FAST_DECIMALS_MAX`]).
+#[inline(always)]
+fn push_num_fast_d<const D: usize>(out: &mut String, x: f64) -> bool {
+    let decimals = D;
     let y = x * POW10[decimals];
     let a = y.abs();
     if !(a < FAST_SCALED_MAX) {
@@ -60,10 +74,13 @@ fn push_num_fast(out: &mut String, x: f64, decimals: usize) -> bool {
     }
     // `round(a)`: `a + 0.5` is exact below 2^52, so its truncation is `floor(a + 0.5)`, the
     // nearest integer (a tie cannot reach here).
-    let m = (a + 0.5) as u64;
+    // Through i64 (`a` < 2^52): single conversion instructions both ways, where u64's take a
+    // branchy sequence.
+    let m = (a + 0.5) as i64;
     if (a - m as f64).abs() > 0.5 - a * f64::EPSILON * 2.0 - f64::MIN_POSITIVE {
         return false;
     }
+    let m = m as u64;
     if m == 0 {
         out.push('0');
         return true;
@@ -100,7 +117,10 @@ fn push_num_fast(out: &mut String, x: f64, decimals: usize) -> bool {
         i -= 1;
         buf[i] = b'-';
     }
-    out.push_str(std::str::from_utf8(&buf[i..]).unwrap_or_default());
+    // SAFETY: `buf[i..]` holds ASCII digits, `.` and `-` only, so `out` stays valid UTF-8.
+    // (One copy, where a checked `push_str(from_utf8(..))` or a push per char cost a third of
+    // the figures' rendering at 20,000 threats.)
+    unsafe { out.as_mut_vec() }.extend_from_slice(&buf[i..]);
     true
 }
 
