@@ -24,7 +24,7 @@ pub fn output(threats: usize, uavs: usize, targets: usize, runs: usize, seed: u6
         let plan = plan_mission_with(&s, &opts)?;
         let cpu1 = process_cpu_seconds().unwrap_or(0.0);
         let clock = Instant::now();
-        let files = super::plan_files(&plan, &figures, None)?;
+        let files = super::plan_files(&plan, &figures);
         let render = clock.elapsed().as_secs_f64();
         let clock = Instant::now();
         uavcoop::export::write_all(dir.path(), &files)?;
@@ -33,7 +33,7 @@ pub fn output(threats: usize, uavs: usize, targets: usize, runs: usize, seed: u6
         // As `plan` does it: each file staged as soon as it is made.
         let clock = Instant::now();
         let staging = uavcoop::export::Staging::new(dir.path())?;
-        super::plan_files(&plan, &figures, Some(&staging))?;
+        super::stage_plan_files(&plan, &figures, &staging)?;
         staging.commit()?;
         let overlapped = clock.elapsed().as_secs_f64();
         let bytes: usize = files.iter().map(|(_, b)| b.len()).sum();

@@ -413,7 +413,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             }, &progress)?;
             warn(cli.quiet, sim.notes());
             progress.stage("rendering");
-            let mut files = plan_files(&plan, &figures, None).map_err(|e| cannot_write(out, e))?;
+            let mut files = plan_files(&plan, &figures);
             files.extend(sim_files(&sim, &figures));
             let exports = ground::extend(&mut files, &plan, &export_flags.export, &export_flags.geo)?;
             progress.stage("writing");
@@ -437,10 +437,10 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             warn(cli.quiet, uavcoop::decide::route_notes(&s, &plan.decision.routes, None));
             progress.stage("rendering and writing");
             let staging = export::Staging::new(out).map_err(|e| cannot_write(out, e))?;
-            let mut files = plan_files(&plan, &figures, Some(&staging)).map_err(|e| cannot_write(out, e))?;
-            let from = files.len();
+            let mut names = stage_plan_files(&plan, &figures, &staging).map_err(|e| cannot_write(out, e))?;
+            let mut files = Vec::new();
             let exports = ground::extend(&mut files, &plan, &export_flags.export, &export_flags.geo)?;
-            for (name, bytes) in &files[from..] {
+            for (name, bytes) in &files {
                 staging.stage(name, bytes).map_err(|e| cannot_write(out, e))?;
             }
             staging.commit().map_err(|e| cannot_write(out, e))?;
@@ -448,7 +448,8 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             if !cli.quiet {
                 print_plan_summary(&plan);
                 ground::print_reports(&exports, &export_flags.geo, plan.timings.total);
-                print_written(out, &files);
+                names.extend(files.iter().map(|(n, _)| n.clone()));
+                print_names(out, &names);
             }
             leave((s, plan, files));
             Ok(())
@@ -579,36 +580,40 @@ fn run(cli: &Cli) -> Result<(), Failure> {
     }
 }
 
-/// The files of a plan: plan.json and the plan's figures (paper Figs. 2, 3, 8, 9, 10). With
-/// `staging`, each is staged there as soon as it is made, by a thread of its own, so that no
-/// rendering thread waits on the disk: plan.json (the largest, about four fifths of the bytes)
-/// is formatted first, on every core, and goes to the disk while the figures render.
-pub(crate) fn plan_files(
-    plan: &MissionPlan,
-    o: &FigureOptions,
-    staging: Option<&export::Staging>,
-) -> std::io::Result<Vec<(String, Vec<u8>)>> {
-    let parts = json::plan_json_parts(plan);
-    let join = |h: std::thread::ScopedJoinHandle<'_, std::io::Result<()>>| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
-    let (json, figures) = std::thread::scope(|scope| -> std::io::Result<_> {
-        let json_staged = staging.map(|s| scope.spawn(|| s.stage_parts("plan.json", &parts)));
-        let figures = svg::plan_figures(plan, o);
-        // Each figure's write and sync on a thread of its own, so that the syncs overlap; and
-        // plan.json's parts joined for the caller while the disk works.
-        let (json, figures_staged) = std::thread::scope(|inner| {
-            let handles: Vec<_> = staging
-                .map(|s| figures.iter().map(|(n, svg)| inner.spawn(move || s.stage(n, svg.as_bytes()))).collect())
-                .unwrap_or_default();
-            let json = parts.concat();
-            (json, handles.into_iter().try_for_each(join))
-        });
-        // Both joined before the first error is returned.
-        let json_staged = json_staged.map_or(Ok(()), join);
-        json_staged.and(figures_staged).map(|()| (json, figures))
-    })?;
+/// The files of a plan, in memory: plan.json and the plan's figures (paper Figs. 2, 3, 8, 9,
+/// 10).
+pub(crate) fn plan_files(plan: &MissionPlan, o: &FigureOptions) -> Vec<(String, Vec<u8>)> {
+    let (json, figures) = rayon::join(|| json::plan_json(plan), || svg::plan_figures(plan, o));
     let mut files = vec![("plan.json".to_owned(), json)];
     files.extend(figures.into_iter().map(|(n, svg)| (n.to_owned(), svg.into_bytes())));
-    Ok(files)
+    files
+}
+
+/// [`plan_files`] staged in `staging` as they are made, so that no rendering thread waits on
+/// the disk: plan.json (the largest, about four fifths of the bytes) is formatted first, on
+/// every core, and a thread of its own writes each of its parts as soon as it is formatted and
+/// those before it are written; then the figures render while it syncs, and each figure is
+/// staged by a thread of its own. The names staged, in [`plan_files`]'s order.
+pub(crate) fn stage_plan_files(plan: &MissionPlan, o: &FigureOptions, staging: &export::Staging) -> std::io::Result<Vec<String>> {
+    let join = |h: std::thread::ScopedJoinHandle<'_, std::io::Result<()>>| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+    let names = std::thread::scope(|scope| -> std::io::Result<_> {
+        let (parts, received) = std::sync::mpsc::channel();
+        let json_staged = scope.spawn(move || staging.stage_stream("plan.json", json::PLAN_JSON_PARTS, received));
+        json::plan_json_stream(plan, &|k, bytes| {
+            // A closed channel: the writer failed, and says why when joined.
+            let _ = parts.send((k, bytes));
+        });
+        drop(parts);
+        let figures = svg::plan_figures(plan, o);
+        let figures_staged = std::thread::scope(|inner| {
+            let handles: Vec<_> = figures.iter().map(|(n, svg)| inner.spawn(move || staging.stage(n, svg.as_bytes()))).collect();
+            handles.into_iter().try_for_each(join)
+        });
+        // Both joined before the first error is returned.
+        join(json_staged).and(figures_staged)?;
+        Ok(figures.iter().map(|(n, _)| n.to_string()).collect::<Vec<_>>())
+    })?;
+    Ok(std::iter::once("plan.json".to_owned()).chain(names).collect())
 }
 
 /// The files of a simulation: sim.json, tracks.csv and the replanning figure (paper Fig. 11).
@@ -693,7 +698,11 @@ fn run_simulation(s: &Scenario, opts: &SimOptions, progress: &Progress) -> Resul
 }
 
 fn print_written(out: &Path, files: &[(String, Vec<u8>)]) {
-    let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
+    let names: Vec<String> = files.iter().map(|(n, _)| n.clone()).collect();
+    print_names(out, &names);
+}
+
+fn print_names(out: &Path, names: &[String]) {
     println!("wrote {}: {}", out.display(), names.join(", "));
 }
 

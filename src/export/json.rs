@@ -205,10 +205,25 @@ pub fn plan_json(p: &crate::decide::MissionPlan) -> Vec<u8> {
 /// [`plan_json`] in consecutive parts (the members and the text between them), so that a writer
 /// can send them to a file without joining them first.
 pub fn plan_json_parts(p: &crate::decide::MissionPlan) -> Vec<Vec<u8>> {
+    let slots = std::sync::Mutex::new(vec![Vec::new(); PLAN_JSON_PARTS]);
+    plan_json_stream(p, &|k, bytes| slots.lock().unwrap_or_else(std::sync::PoisonError::into_inner)[k] = bytes);
+    slots.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// The number of parts of [`plan_json_parts`] and [`plan_json_stream`].
+pub const PLAN_JSON_PARTS: usize = 2 * PLAN_MEMBERS + 1;
+/// plan.json's members.
+const PLAN_MEMBERS: usize = 8;
+
+/// [`plan_json_parts`] as a stream: `part(k, bytes)` receives part `k` (of [`PLAN_JSON_PARTS`])
+/// as soon as it is formatted, from whichever thread formatted it (the members are formatted in
+/// parallel, so parts arrive in any order; the text between members comes first). A writer can
+/// so write the first members while the last are still being formatted.
+pub fn plan_json_stream(p: &crate::decide::MissionPlan, part: &(dyn Fn(usize, Vec<u8>) + Sync)) {
     use rayon::prelude::*;
     let doc = PlanDoc::new(p);
     // In PlanDoc's field order.
-    let members: [(&str, &(dyn Fn() -> Vec<u8> + Sync)); 8] = [
+    let members: [(&str, &(dyn Fn() -> Vec<u8> + Sync)); PLAN_MEMBERS] = [
         ("scenario", &|| member_bytes(doc.scenario)),
         ("notes", &|| member_bytes(&doc.notes)),
         ("triangulation", &|| member_bytes(&doc.triangulation)),
@@ -218,14 +233,11 @@ pub fn plan_json_parts(p: &crate::decide::MissionPlan) -> Vec<Vec<u8>> {
         ("timings", &|| member_bytes(&doc.timings)),
         ("routes", &|| member_bytes(&doc.routes)),
     ];
-    let bytes: Vec<Vec<u8>> = members.par_iter().map(|(_, make)| make()).collect();
-    let mut parts = Vec::with_capacity(2 * members.len() + 1);
-    for (i, ((name, _), b)) in members.iter().zip(bytes).enumerate() {
-        parts.push(format!("{}\n  \"{name}\": ", if i == 0 { "{" } else { "," }).into_bytes());
-        parts.push(b);
+    for (i, (name, _)) in members.iter().enumerate() {
+        part(2 * i, format!("{}\n  \"{name}\": ", if i == 0 { "{" } else { "," }).into_bytes());
     }
-    parts.push(b"\n}\n".to_vec());
-    parts
+    part(2 * PLAN_MEMBERS, b"\n}\n".to_vec());
+    members.par_iter().enumerate().for_each(|(i, (_, make))| part(2 * i + 1, make()));
 }
 
 /// `timings` as in FORMATS.md.

@@ -32,22 +32,72 @@ fn staged(path: &Path, bytes: &[u8]) -> std::io::Result<tempfile::NamedTempFile>
 
 /// [`staged`] with the file's bytes given as consecutive parts.
 fn staged_parts(path: &Path, parts: &[impl AsRef<[u8]>]) -> std::io::Result<tempfile::NamedTempFile> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut tmp = tempfile::Builder::new().prefix(".uavcoop-").suffix(".tmp").tempfile_in(dir)?;
+    let mut file = StagedFile::new(path)?;
     for part in parts {
-        tmp.write_all(part.as_ref())?;
+        file.write(part.as_ref())?;
     }
-    // Temporary files are created 0600; outputs are ordinary files (0644 before the umask).
-    #[cfg(unix)]
+    file.finish()
+}
+
+/// A temporary file beside its destination being written: its bytes go to the disk as they
+/// come ([`start_writeback`]), and [`StagedFile::finish`] syncs it.
+struct StagedFile {
+    tmp: tempfile::NamedTempFile,
+    written: usize,
+}
+
+impl StagedFile {
+    fn new(path: &Path) -> std::io::Result<StagedFile> {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let tmp = tempfile::Builder::new().prefix(".uavcoop-").suffix(".tmp").tempfile_in(dir)?;
+        Ok(StagedFile { tmp, written: 0 })
+    }
+
+    fn write(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+        for chunk in bytes.chunks(WRITEBACK_CHUNK) {
+            self.tmp.write_all(chunk)?;
+            start_writeback(self.tmp.as_file(), self.written, chunk.len());
+            self.written += chunk.len();
+        }
+        Ok(())
+    }
+
+    /// The file with its final permissions, synced to the disk, not yet renamed into place.
+    fn finish(self) -> std::io::Result<tempfile::NamedTempFile> {
+        // Temporary files are created 0600; outputs are ordinary files (0644 before the umask).
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            self.tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644))?;
+        }
+        self.tmp.as_file().sync_all()?;
+        Ok(self.tmp)
+    }
+}
+
+/// Bytes of a file written between two requests to start their writeback ([`start_writeback`]).
+const WRITEBACK_CHUNK: usize = 1 << 21;
+
+/// Ask the kernel to start writing `len` bytes at `offset` of `file` to the disk now, without
+/// waiting (Linux `sync_file_range(SYNC_FILE_RANGE_WRITE)`), so that the final `fsync` finds
+/// most of a large file already on its way and waits for little more than the last chunk: at
+/// 20,000 threats plan.json's sync took 50–60 ms after its 24 MB were written, and the figures
+/// were rendered by then. Elsewhere, and on any error, nothing: the `fsync` still makes the file
+/// durable.
+fn start_writeback(file: &std::fs::File, offset: usize, len: usize) {
+    #[cfg(target_os = "linux")]
     {
-        use std::os::unix::fs::PermissionsExt;
-        tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644))?;
+        use std::os::fd::AsRawFd;
+        // SAFETY: a plain system call on an open descriptor; it reads no memory of ours.
+        unsafe {
+            libc::sync_file_range(file.as_raw_fd(), offset as libc::off64_t, len as libc::off64_t, libc::SYNC_FILE_RANGE_WRITE);
+        }
     }
-    tmp.as_file().sync_all()?;
-    Ok(tmp)
+    #[cfg(not(target_os = "linux"))]
+    let _ = (file, offset, len);
 }
 
 /// Write several files atomically each, only after all of them have been produced in memory.
@@ -97,6 +147,32 @@ impl Staging {
         Ok(())
     }
 
+    /// [`Staging::stage`] with the file's `count` parts arriving numbered, in any order, from
+    /// `parts`: each is written as soon as every part before it is (and dropped). An error if
+    /// `parts` ends before all of them came (their producer failed).
+    pub fn stage_stream(&self, name: &str, count: usize, parts: impl IntoIterator<Item = (usize, Vec<u8>)>) -> std::io::Result<()> {
+        let path = self.dir.join(name);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent)?;
+        }
+        let mut file = StagedFile::new(&path)?;
+        let mut waiting = std::collections::BTreeMap::new();
+        let mut next = 0;
+        for (k, bytes) in parts {
+            waiting.insert(k, bytes);
+            while let Some(bytes) = waiting.remove(&next) {
+                file.write(&bytes)?;
+                next += 1;
+            }
+        }
+        if next != count || !waiting.is_empty() {
+            return Err(std::io::Error::other(format!("{name}: {next} of {count} parts were produced")));
+        }
+        let tmp = file.finish()?;
+        self.staged.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push((path, tmp));
+        Ok(())
+    }
+
     /// Rename every staged file into place.
     pub fn commit(self) -> std::io::Result<()> {
         let staged = self.staged.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
@@ -120,5 +196,23 @@ mod tests {
         assert_eq!(std::fs::read(&p).unwrap(), b"two");
         let names: Vec<_> = std::fs::read_dir(d.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(names.len(), 1);
+    }
+
+    #[test]
+    fn a_streamed_file_is_its_parts_in_order_whatever_their_arrival() {
+        let d = tempfile::tempdir().unwrap();
+        // Parts large enough to take several writeback chunks, arriving out of order.
+        let parts: Vec<Vec<u8>> = (0..5u8).map(|k| vec![b'a' + k; (k as usize) * WRITEBACK_CHUNK / 2 + 3]).collect();
+        let staging = Staging::new(d.path()).unwrap();
+        let order = [3, 0, 4, 1, 2];
+        staging.stage_stream("s/f.json", parts.len(), order.iter().map(|&k| (k, parts[k].clone()))).unwrap();
+        // One part missing: refused, and nothing of it is committed.
+        let short = staging.stage_stream("g.json", 3, [(0, b"x".to_vec()), (2, b"z".to_vec())]);
+        assert!(short.unwrap_err().to_string().contains("1 of 3 parts"));
+        staging.commit().unwrap();
+        assert_eq!(std::fs::read(d.path().join("s/f.json")).unwrap(), parts.concat());
+        let mut names: Vec<_> = std::fs::read_dir(d.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        names.sort();
+        assert_eq!(names, ["s"]);
     }
 }
