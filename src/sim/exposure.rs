@@ -9,7 +9,10 @@
 //! midpoints), so the rule converges fast. A close pass is a peak about as wide as its distance,
 //! which equal panels can straddle unseen where other threats dominate the integrand, so the
 //! initial panels are graded around every pass closer than an eighth of a panel
-//! (`close_pass_breaks`); the bisection then refines what remains.
+//! (`close_pass_breaks`); the bisection then refines what remains. Those peaks are the work of
+//! a few threats: [`piece_exposure`] integrates the threats within a panel's length of the
+//! stretch (its near set) apart, by their direct sum, and the rest of the field, smooth at the
+//! panel's scale, on one panel of field values per initial panel (mostly).
 //!
 //! The 15 nodes of a panel are evaluated together, as one group of the threat field's tree
 //! ([`ThreatField::costs_group`]): one traversal for the panel instead of one per node, about
@@ -17,8 +20,9 @@
 //! depend (in their last bits, within the field's certified 1e-6) on the panel, never on the
 //! thread count.
 
-use crate::trajectory::Piece;
 use crate::field::ThreatField;
+use crate::geom::Vec2;
+use crate::trajectory::Piece;
 
 /// Relative tolerance of every exposure integral.
 pub const EXPOSURE_REL_TOL: f64 = 1e-6;
@@ -107,9 +111,20 @@ fn uniform_breaks(a: f64, b: f64, n: usize) -> Vec<f64> {
 /// last `b`), with the integrand evaluated a panel at a time: `f(nodes, values)` fills the
 /// values at the panel's [`PANEL_NODES`] nodes (so that they can be evaluated together).
 pub fn integrate_panels(
+    f: impl FnMut(&[f64; PANEL_NODES], &mut [f64; PANEL_NODES]),
+    breaks: &[f64],
+    rel_tol: f64,
+) -> (f64, f64) {
+    integrate_panels_beside(f, breaks, rel_tol, 0.0)
+}
+
+/// [`integrate_panels`] for one part of a sum whose other parts add up to `beside` (≥ 0): the
+/// error is held to `rel_tol` of the whole, `|total| + beside`, not of this part alone.
+fn integrate_panels_beside(
     mut f: impl FnMut(&[f64; PANEL_NODES], &mut [f64; PANEL_NODES]),
     breaks: &[f64],
     rel_tol: f64,
+    beside: f64,
 ) -> (f64, f64) {
     let (Some(&a), Some(&b)) = (breaks.first(), breaks.last()) else { return (0.0, 0.0) };
     if !(b > a) {
@@ -130,7 +145,7 @@ pub fn integrate_panels(
     loop {
         let total: f64 = panels.iter().map(|p| p.2).sum();
         let err: f64 = panels.iter().map(|p| p.3).sum();
-        if !(err > rel_tol * total.abs()) || !total.is_finite() || panels.len() >= EXPOSURE_MAX_PANELS {
+        if !(err > rel_tol * (total.abs() + beside)) || !total.is_finite() || panels.len() >= EXPOSURE_MAX_PANELS {
             return (total, err);
         }
         // Bisect the worst panel (first of the largest, for determinism).
@@ -169,19 +184,41 @@ const CLOSE_PASS_GRADING: f64 = 4.0;
 /// of a 5 km holding arc passing 0.09 m from a threat on each of its five turns). On graded panels the peak is resolved from
 /// the start, each panel a few times its distance from the peak long.
 fn close_pass_breaks(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> Vec<f64> {
-    let n = ((s1 - s0) / EXPOSURE_PANEL_LENGTH).ceil().max(1.0) as usize;
-    let mut breaks = uniform_breaks(s0, s1, n);
-    let h = (s1 - s0) / n as f64;
-    let reach = CLOSE_PASS_FRACTION * h;
-    // A box around the stretch, widened by the reach: every threat that close lies in it.
+    let h = panel_length(s0, s1);
+    let b = stretch_box(piece, s0, s1, CLOSE_PASS_FRACTION * h);
+    close_pass_breaks_of(|f| field.for_each_threat_in_box(b, |p, _| f(p)), piece, s0, s1)
+}
+
+/// Initial panels of `[s0, s1]`: as many equal ones as needed for at most
+/// [`EXPOSURE_PANEL_LENGTH`] each.
+fn panel_count(s0: f64, s1: f64) -> usize {
+    ((s1 - s0) / EXPOSURE_PANEL_LENGTH).ceil().max(1.0) as usize
+}
+
+/// The length of the initial panels of `[s0, s1]` ([`panel_count`]).
+fn panel_length(s0: f64, s1: f64) -> f64 {
+    (s1 - s0) / panel_count(s0, s1) as f64
+}
+
+/// The bounding box of `piece` from `s0` to `s1`, widened by `margin` on every side: every point
+/// within `margin` of that stretch lies in it.
+fn stretch_box(piece: &Piece, s0: f64, s1: f64, margin: f64) -> [f64; 4] {
     let from = piece.pose_at(s0);
     let sub = Piece { start: from.position, heading: from.heading, length: s1 - s0, ..*piece };
     let b = crate::trajectory::corridor::piece_box(&sub);
-    let b = [b[0] - reach, b[1] - reach, b[2] + reach, b[3] + reach];
+    [b[0] - margin, b[1] - margin, b[2] + margin, b[3] + margin]
+}
+
+/// [`close_pass_breaks`] over the threats that `threats(f)` calls `f` with (a superset of those
+/// near the stretch: the others are skipped).
+fn close_pass_breaks_of(threats: impl FnOnce(&mut dyn FnMut(Vec2)), piece: &Piece, s0: f64, s1: f64) -> Vec<f64> {
+    let mut breaks = uniform_breaks(s0, s1, panel_count(s0, s1));
+    let h = panel_length(s0, s1);
+    let reach = CLOSE_PASS_FRACTION * h;
     let before = breaks.len();
     // An arc of more than one turn (a holding circle) passes a threat once per turn.
     let turn = piece.turn_length();
-    field.for_each_threat_in_box(b, |p, _| {
+    threats(&mut |p| {
         let mut lo = s0;
         while lo < s1 && breaks.len() < EXPOSURE_MAX_PANELS / 2 {
             let hi = (lo + turn).min(s1);
@@ -209,23 +246,91 @@ fn close_pass_breaks(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> Ve
 }
 
 /// `∫ J ds` (1/m³ · m, strength units) along `piece` from arc length `s0` to `s1` (m), to
-/// [`EXPOSURE_REL_TOL`]. Divide by the speed for `∫ J dt`. The nodes of each panel are
-/// evaluated together ([`ThreatField::costs_group`]: one traversal of the field's tree); the
-/// initial panels are graded around close passes (`close_pass_breaks`).
+/// [`EXPOSURE_REL_TOL`]. Divide by the speed for `∫ J dt`.
+///
+/// *Near and far.* The threats within one initial panel's length of the stretch (at most
+/// [`NEAR_MAX`] of them) are its *near* set `N`, and `J = J_N + (J − J_N)`:
+///
+/// - `∫ J_N ds` sums `N` directly at each node (a few terms), on panels graded around its close
+///   passes (`close_pass_breaks`): every peak of the integrand is in this part.
+/// - `∫ (J − J_N) ds` evaluates the whole field at each node (the 15 nodes of a panel together,
+///   [`ThreatField::costs_group`]: one traversal of the tree) and subtracts `J_N`. What is left
+///   has no threat nearer than a panel's length, so it is smooth at the panel's scale and one
+///   Gauss–Kronrod panel per initial panel is almost always accepted (Gauss–Kronrod converges
+///   like `ρ^(-2n)` for `ρ ≈ 3.7` when the nearest singularity is a panel's length away).
+///
+/// Its error is held to the tolerance of the whole (`integrate_panels_beside`), so the smooth
+/// part is not refined for digits the near part swamps. The field's certified `1e-6` of `J` at
+/// each node bounds the far part's error by `1e-6 ∫ J`, as before the split. On the
+/// 10,000-threat batch benchmark the pieces are short (160 m on average) and pass between
+/// threats 150 m apart: without the split a piece took 1.7 panels of field values, bisected
+/// around the threats beside it; with it, one. A stretch with more than [`NEAR_MAX`] threats that
+/// near (a dense field) or through a threat is integrated whole, as one part with graded panels.
 pub fn piece_exposure(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> f64 {
     if field.is_empty() || !(s1 > s0) {
         return 0.0;
     }
-    let breaks = close_pass_breaks(field, piece, s0, s1);
-    let mut points = [crate::geom::Vec2::ZERO; PANEL_NODES];
+    let mut points = [Vec2::ZERO; PANEL_NODES];
+    let Some((near, n_near)) = near_set(field, piece, s0, s1) else {
+        let breaks = close_pass_breaks(field, piece, s0, s1);
+        let f = |s: &[f64; PANEL_NODES], out: &mut [f64; PANEL_NODES]| {
+            for (p, &s) in points.iter_mut().zip(s) {
+                *p = piece.pose_at(s).position;
+            }
+            field.costs_group(&points, out);
+        };
+        return integrate_panels(f, &breaks, EXPOSURE_REL_TOL).0;
+    };
+    let near = &near[..n_near];
+    let near_j = |p: Vec2| -> f64 {
+        near.iter().map(|&(w, s)| {
+            let d2 = p.dist2(w);
+            s / (d2 * d2)
+        }).sum()
+    };
+    let near_part = if near.is_empty() {
+        0.0
+    } else {
+        let breaks = close_pass_breaks_of(|f| near.iter().for_each(|&(p, _)| f(p)), piece, s0, s1);
+        let f = |s: &[f64; PANEL_NODES], out: &mut [f64; PANEL_NODES]| {
+            for (o, &s) in out.iter_mut().zip(s) {
+                *o = near_j(piece.pose_at(s).position);
+            }
+        };
+        integrate_panels(f, &breaks, EXPOSURE_REL_TOL).0
+    };
     let f = |s: &[f64; PANEL_NODES], out: &mut [f64; PANEL_NODES]| {
         for (p, &s) in points.iter_mut().zip(s) {
             *p = piece.pose_at(s).position;
         }
         field.costs_group(&points, out);
+        for (o, &p) in out.iter_mut().zip(&points) {
+            *o -= near_j(p);
+        }
     };
-    integrate_panels(f, &breaks, EXPOSURE_REL_TOL).0
+    let breaks = uniform_breaks(s0, s1, panel_count(s0, s1));
+    near_part + integrate_panels_beside(f, &breaks, EXPOSURE_REL_TOL, near_part.abs()).0
 }
+
+/// The near set of [`piece_exposure`] (its threats and how many), or `None` when the stretch is
+/// to be integrated whole: more than [`NEAR_MAX`] near threats, or a track through one.
+fn near_set(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> Option<([(Vec2, f64); NEAR_MAX], usize)> {
+    let mut near = [(Vec2::ZERO, 0.0); NEAR_MAX];
+    let mut n = 0;
+    field.for_each_threat_in_box(stretch_box(piece, s0, s1, panel_length(s0, s1)), |p, strength| {
+        if n < NEAR_MAX {
+            near[n] = (p, strength);
+        }
+        n += 1;
+    });
+    let through = || near[..n].iter().any(|&(p, _)| !(piece.closest_approach(p, s0, s1).1 > 0.0));
+    (n <= NEAR_MAX && !through()).then_some((near, n))
+}
+
+/// Most threats in the near set of [`piece_exposure`]: beyond it (a field so dense that more
+/// than this many threats lie within a panel's length of a stretch) the stretch is integrated
+/// whole.
+pub const NEAR_MAX: usize = 48;
 
 #[cfg(test)]
 mod tests {
@@ -305,16 +410,27 @@ mod close_pass_tests {
     /// integrated to 1e-11 from 4 m panels. Before the graded panels, an arc passing 0.09 m from
     /// a threat on each of its turns came out a third short (17 % short with panels graded around
     /// its first turn only).
+    ///
+    /// Two fields: 2,000 threats (most long pieces have more than [`NEAR_MAX`] near threats and
+    /// are integrated whole) and 300 (most are split into near and far parts); both kinds are
+    /// checked in each.
     #[test]
     fn random_pieces_through_a_field_match_a_fine_reference() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let th: Vec<Threat> = (0..2000)
+        for (n_threats, seed) in [(2000, 7), (300, 8)] {
+            random_pieces_in(n_threats, seed);
+        }
+    }
+
+    fn random_pieces_in(n_threats: usize, seed: u64) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let th: Vec<Threat> = (0..n_threats)
             .map(|_| Threat {
                 position: Vec2::new(rng.random_range(0.0..8000.0), rng.random_range(0.0..8000.0)),
                 strength: rng.random_range(0.5..2.0),
             })
             .collect();
         let field = ThreatField::new(&th);
+        let mut split = [0; 2];
         for k in 0..150 {
             let len = rng.random_range(100.0..8000.0);
             let kappa = if k % 2 == 0 { 0.0 } else { rng.random_range(-0.01..0.01) };
@@ -328,10 +444,12 @@ mod close_pass_tests {
                 }
             }
             let got = piece_exposure(&field, &p, 0.0, len);
+            split[usize::from(near_set(&field, &p, 0.0, len).is_some())] += 1;
             let (want, _) = integrate(|s| threat_cost_direct(&th, p.pose_at(s).position), 0.0, len, 1e-11, (len / 4.0) as usize);
             let e = ((got - want) / want).abs();
-            assert!(e < 2.0 * EXPOSURE_REL_TOL, "piece {k} (length {len}, curvature {kappa}): {got} vs {want} ({e:.2e})");
+            assert!(e < 2.0 * EXPOSURE_REL_TOL, "{n_threats} threats, piece {k} (length {len}, curvature {kappa}): {got} vs {want} ({e:.2e})");
         }
+        assert!(split.iter().all(|&c| c >= 5), "{n_threats} threats: pieces integrated whole, split: {split:?}");
     }
 
     /// [`Piece::closest_approach`] against dense sampling, on lines and arcs of up to 13 turns.
