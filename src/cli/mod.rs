@@ -437,7 +437,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             warn(cli.quiet, uavcoop::decide::route_notes(&s, &plan.decision.routes, None));
             progress.stage("rendering and writing");
             let staging = export::Staging::new(out).map_err(|e| cannot_write(out, e))?;
-            let mut names = stage_plan_files(&plan, &figures, &staging).map_err(|e| cannot_write(out, e))?;
+            let names = stage_plan_files(&plan, &figures, &staging).map_err(|e| cannot_write(out, e))?;
             let mut files = Vec::new();
             let exports = ground::extend(&mut files, &plan, &export_flags.export, &export_flags.geo)?;
             for (name, bytes) in &files {
@@ -448,8 +448,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             if !cli.quiet {
                 print_plan_summary(&plan);
                 ground::print_reports(&exports, &export_flags.geo, plan.timings.total);
-                names.extend(files.iter().map(|(n, _)| n.clone()));
-                print_names(out, &names);
+                print_names(out, names.iter().map(String::as_str).chain(files.iter().map(|(n, _)| n.as_str())));
             }
             leave((s, plan, files));
             Ok(())
@@ -596,7 +595,7 @@ pub(crate) fn plan_files(plan: &MissionPlan, o: &FigureOptions) -> Vec<(String, 
 /// staged by a thread of its own. The names staged, in [`plan_files`]'s order.
 pub(crate) fn stage_plan_files(plan: &MissionPlan, o: &FigureOptions, staging: &export::Staging) -> std::io::Result<Vec<String>> {
     let join = |h: std::thread::ScopedJoinHandle<'_, std::io::Result<()>>| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
-    let names = std::thread::scope(|scope| -> std::io::Result<_> {
+    std::thread::scope(|scope| -> std::io::Result<_> {
         let (parts, received) = std::sync::mpsc::channel();
         let json_staged = scope.spawn(move || staging.stage_stream("plan.json", json::PLAN_JSON_PARTS, received));
         json::plan_json_stream(plan, &|k, bytes| {
@@ -611,9 +610,8 @@ pub(crate) fn stage_plan_files(plan: &MissionPlan, o: &FigureOptions, staging: &
         });
         // Both joined before the first error is returned.
         join(json_staged).and(figures_staged)?;
-        Ok(figures.iter().map(|(n, _)| n.to_string()).collect::<Vec<_>>())
-    })?;
-    Ok(std::iter::once("plan.json".to_owned()).chain(names).collect())
+        Ok(std::iter::once("plan.json").chain(figures.iter().map(|(n, _)| *n)).map(str::to_owned).collect())
+    })
 }
 
 /// The files of a simulation: sim.json, tracks.csv and the replanning figure (paper Fig. 11).
@@ -698,12 +696,11 @@ fn run_simulation(s: &Scenario, opts: &SimOptions, progress: &Progress) -> Resul
 }
 
 fn print_written(out: &Path, files: &[(String, Vec<u8>)]) {
-    let names: Vec<String> = files.iter().map(|(n, _)| n.clone()).collect();
-    print_names(out, &names);
+    print_names(out, files.iter().map(|(n, _)| n.as_str()));
 }
 
-fn print_names(out: &Path, names: &[String]) {
-    println!("wrote {}: {}", out.display(), names.join(", "));
+fn print_names<'a>(out: &Path, names: impl IntoIterator<Item = &'a str>) {
+    println!("wrote {}: {}", out.display(), names.into_iter().collect::<Vec<_>>().join(", "));
 }
 
 fn print_plan_summary(plan: &MissionPlan) {

@@ -199,26 +199,21 @@ fn member_bytes<T: Serialize + ?Sized>(doc: &T) -> Vec<u8> {
 /// parallel (at 20,000 threats the document is 24 MB; its graph, routes and pattern table are
 /// the largest members).
 pub fn plan_json(p: &crate::decide::MissionPlan) -> Vec<u8> {
-    plan_json_parts(p).concat()
-}
-
-/// [`plan_json`] in consecutive parts (the members and the text between them), so that a writer
-/// can send them to a file without joining them first.
-pub fn plan_json_parts(p: &crate::decide::MissionPlan) -> Vec<Vec<u8>> {
     let slots = std::sync::Mutex::new(vec![Vec::new(); PLAN_JSON_PARTS]);
     plan_json_stream(p, &|k, bytes| slots.lock().unwrap_or_else(std::sync::PoisonError::into_inner)[k] = bytes);
-    slots.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner)
+    slots.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner).concat()
 }
 
-/// The number of parts of [`plan_json_parts`] and [`plan_json_stream`].
+/// The number of parts of [`plan_json_stream`].
 pub const PLAN_JSON_PARTS: usize = 2 * PLAN_MEMBERS + 1;
 /// plan.json's members.
 const PLAN_MEMBERS: usize = 8;
 
-/// [`plan_json_parts`] as a stream: `part(k, bytes)` receives part `k` (of [`PLAN_JSON_PARTS`])
-/// as soon as it is formatted, from whichever thread formatted it (the members are formatted in
-/// parallel, so parts arrive in any order; the text between members comes first). A writer can
-/// so write the first members while the last are still being formatted.
+/// [`plan_json`] in consecutive parts (the members and the text between them), as a stream:
+/// `part(k, bytes)` receives part `k` (of [`PLAN_JSON_PARTS`]) as soon as it is formatted, from
+/// whichever thread formatted it (the members are formatted in parallel, so parts arrive in any
+/// order; the text between members comes first). A writer can so write the first members while
+/// the last are still being formatted.
 pub fn plan_json_stream(p: &crate::decide::MissionPlan, part: &(dyn Fn(usize, Vec<u8>) + Sync)) {
     use rayon::prelude::*;
     let doc = PlanDoc::new(p);

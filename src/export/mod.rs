@@ -27,15 +27,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 
 /// `bytes` in a temporary file beside `path`, synced to the disk, not yet renamed into place.
 fn staged(path: &Path, bytes: &[u8]) -> std::io::Result<tempfile::NamedTempFile> {
-    staged_parts(path, &[bytes])
-}
-
-/// [`staged`] with the file's bytes given as consecutive parts.
-fn staged_parts(path: &Path, parts: &[impl AsRef<[u8]>]) -> std::io::Result<tempfile::NamedTempFile> {
     let mut file = StagedFile::new(path)?;
-    for part in parts {
-        file.write(part.as_ref())?;
-    }
+    file.write(bytes)?;
     file.finish()
 }
 
@@ -132,42 +125,38 @@ impl Staging {
     /// Stage file `name` (relative to the directory; subdirectories are created) with `bytes`.
     /// Safe to call from several threads at once.
     pub fn stage(&self, name: &str, bytes: &[u8]) -> std::io::Result<()> {
-        self.stage_parts(name, &[bytes])
-    }
-
-    /// [`Staging::stage`] with the file's bytes given as consecutive parts (written in order,
-    /// never joined in memory).
-    pub fn stage_parts(&self, name: &str, parts: &[impl AsRef<[u8]>]) -> std::io::Result<()> {
-        let path = self.dir.join(name);
-        if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent)?;
-        }
-        let tmp = staged_parts(&path, parts)?;
-        self.staged.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push((path, tmp));
-        Ok(())
+        self.stage_with(name, |file| file.write(bytes))
     }
 
     /// [`Staging::stage`] with the file's `count` parts arriving numbered, in any order, from
     /// `parts`: each is written as soon as every part before it is (and dropped). An error if
     /// `parts` ends before all of them came (their producer failed).
     pub fn stage_stream(&self, name: &str, count: usize, parts: impl IntoIterator<Item = (usize, Vec<u8>)>) -> std::io::Result<()> {
+        self.stage_with(name, |file| {
+            let mut waiting = std::collections::BTreeMap::new();
+            let mut next = 0;
+            for (k, bytes) in parts {
+                waiting.insert(k, bytes);
+                while let Some(bytes) = waiting.remove(&next) {
+                    file.write(&bytes)?;
+                    next += 1;
+                }
+            }
+            if next != count || !waiting.is_empty() {
+                return Err(std::io::Error::other(format!("{name}: {next} of {count} parts were produced")));
+            }
+            Ok(())
+        })
+    }
+
+    /// Stage file `name` with the bytes `write` gives its temporary file.
+    fn stage_with(&self, name: &str, write: impl FnOnce(&mut StagedFile) -> std::io::Result<()>) -> std::io::Result<()> {
         let path = self.dir.join(name);
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent)?;
         }
         let mut file = StagedFile::new(&path)?;
-        let mut waiting = std::collections::BTreeMap::new();
-        let mut next = 0;
-        for (k, bytes) in parts {
-            waiting.insert(k, bytes);
-            while let Some(bytes) = waiting.remove(&next) {
-                file.write(&bytes)?;
-                next += 1;
-            }
-        }
-        if next != count || !waiting.is_empty() {
-            return Err(std::io::Error::other(format!("{name}: {next} of {count} parts were produced")));
-        }
+        write(&mut file)?;
         let tmp = file.finish()?;
         self.staged.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push((path, tmp));
         Ok(())
