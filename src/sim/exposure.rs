@@ -20,8 +20,9 @@
 //! depend (in their last bits, within the field's certified 1e-6) on the panel, never on the
 //! thread count.
 
-use crate::field::ThreatField;
+use crate::field::{ThreatField, threat_cost_direct};
 use crate::geom::Vec2;
+use crate::scenario::Threat;
 use crate::trajectory::Piece;
 
 /// Relative tolerance of every exposure integral.
@@ -270,60 +271,50 @@ pub fn piece_exposure(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> f
     if field.is_empty() || !(s1 > s0) {
         return 0.0;
     }
-    let mut points = [Vec2::ZERO; PANEL_NODES];
     let Some((near, n_near)) = near_set(field, piece, s0, s1) else {
         let breaks = close_pass_breaks(field, piece, s0, s1);
-        let f = |s: &[f64; PANEL_NODES], out: &mut [f64; PANEL_NODES]| {
-            for (p, &s) in points.iter_mut().zip(s) {
-                *p = piece.pose_at(s).position;
-            }
-            field.costs_group(&points, out);
-        };
+        let f = |s: &[f64; PANEL_NODES], out: &mut [f64; PANEL_NODES]| field_at_nodes(field, piece, s, out, |_| 0.0);
         return integrate_panels(f, &breaks, EXPOSURE_REL_TOL).0;
     };
     let near = &near[..n_near];
-    let near_j = |p: Vec2| -> f64 {
-        near.iter().map(|&(w, s)| {
-            let d2 = p.dist2(w);
-            s / (d2 * d2)
-        }).sum()
-    };
     let near_part = if near.is_empty() {
         0.0
     } else {
-        let breaks = close_pass_breaks_of(|f| near.iter().for_each(|&(p, _)| f(p)), piece, s0, s1);
+        let breaks = close_pass_breaks_of(|f| near.iter().for_each(|t| f(t.position)), piece, s0, s1);
         let f = |s: &[f64; PANEL_NODES], out: &mut [f64; PANEL_NODES]| {
             for (o, &s) in out.iter_mut().zip(s) {
-                *o = near_j(piece.pose_at(s).position);
+                *o = threat_cost_direct(near, piece.pose_at(s).position);
             }
         };
         integrate_panels(f, &breaks, EXPOSURE_REL_TOL).0
     };
-    let f = |s: &[f64; PANEL_NODES], out: &mut [f64; PANEL_NODES]| {
-        for (p, &s) in points.iter_mut().zip(s) {
-            *p = piece.pose_at(s).position;
-        }
-        field.costs_group(&points, out);
-        for (o, &p) in out.iter_mut().zip(&points) {
-            *o -= near_j(p);
-        }
-    };
+    let f = |s: &[f64; PANEL_NODES], out: &mut [f64; PANEL_NODES]| field_at_nodes(field, piece, s, out, |p| threat_cost_direct(near, p));
     let breaks = uniform_breaks(s0, s1, panel_count(s0, s1));
     near_part + integrate_panels_beside(f, &breaks, EXPOSURE_REL_TOL, near_part.abs()).0
 }
 
+/// `J` at a panel's nodes `s` along `piece`, evaluated together ([`ThreatField::costs_group`]:
+/// one traversal of the field's tree), less `minus(p)` at each node `p`.
+fn field_at_nodes(field: &ThreatField, piece: &Piece, s: &[f64; PANEL_NODES], out: &mut [f64; PANEL_NODES], minus: impl Fn(Vec2) -> f64) {
+    let points = s.map(|s| piece.pose_at(s).position);
+    field.costs_group(&points, out);
+    for (o, &p) in out.iter_mut().zip(&points) {
+        *o -= minus(p);
+    }
+}
+
 /// The near set of [`piece_exposure`] (its threats and how many), or `None` when the stretch is
 /// to be integrated whole: more than [`NEAR_MAX`] near threats, or a track through one.
-fn near_set(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> Option<([(Vec2, f64); NEAR_MAX], usize)> {
-    let mut near = [(Vec2::ZERO, 0.0); NEAR_MAX];
+fn near_set(field: &ThreatField, piece: &Piece, s0: f64, s1: f64) -> Option<([Threat; NEAR_MAX], usize)> {
+    let mut near = [Threat { position: Vec2::ZERO, strength: 0.0 }; NEAR_MAX];
     let mut n = 0;
-    field.for_each_threat_in_box(stretch_box(piece, s0, s1, panel_length(s0, s1)), |p, strength| {
+    field.for_each_threat_in_box(stretch_box(piece, s0, s1, panel_length(s0, s1)), |position, strength| {
         if n < NEAR_MAX {
-            near[n] = (p, strength);
+            near[n] = Threat { position, strength };
         }
         n += 1;
     });
-    let through = || near[..n].iter().any(|&(p, _)| !(piece.closest_approach(p, s0, s1).1 > 0.0));
+    let through = || near[..n].iter().any(|t| !(piece.closest_approach(t.position, s0, s1).1 > 0.0));
     (n <= NEAR_MAX && !through()).then_some((near, n))
 }
 
