@@ -172,13 +172,22 @@ struct TreesKey {
 impl Planner {
     /// Triangulate the known threats and build their field.
     pub fn new(region: Region, params: GraphParams, threats: &[Threat]) -> Result<Self, TriangulationError> {
+        // Independent stages: spade's bulk load is sequential, so the field's (parallel) tree
+        // build takes the other core meanwhile. Each stage reports its own wall time; `total`
+        // is the wall time of both.
         let clock = Instant::now();
-        let triangulation = Triangulation::new(&region, threats)?;
-        let t_tri = clock.elapsed().as_secs_f64();
-        let clock = Instant::now();
-        let field = ThreatField::new(threats);
-        let t_field = clock.elapsed().as_secs_f64();
-        let timings = Timings { triangulation: t_tri, threat_field: t_field, total: t_tri + t_field, ..Timings::default() };
+        let ((triangulation, t_tri), (field, t_field)) = rayon::join(
+            || {
+                let clock = Instant::now();
+                (Triangulation::new(&region, threats), clock.elapsed().as_secs_f64())
+            },
+            || {
+                let clock = Instant::now();
+                (ThreatField::new(threats), clock.elapsed().as_secs_f64())
+            },
+        );
+        let triangulation = triangulation?;
+        let timings = Timings { triangulation: t_tri, threat_field: t_field, total: clock.elapsed().as_secs_f64(), ..Timings::default() };
         Ok(Planner { region, params, triangulation, field, timings, measure: true, field_values: None, keep_trees: false, target_trees: None, no_fly_index: Default::default() })
     }
 

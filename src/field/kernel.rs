@@ -33,12 +33,34 @@ pub(crate) enum Kernel {
     /// CPU was found to support both.
     #[cfg(target_arch = "x86_64")]
     Avx2Fma,
+    /// AVX2 + FMA for single points, AVX-512F (8 lanes) for groups of points
+    /// ([`Kernel::direct_many`], [`Kernel::expand_many`]). Only constructed by
+    /// [`Kernel::detect`] / [`Kernel::avx512`] after the CPU was found to support all three.
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
 }
 
 impl Kernel {
     /// The fastest kernel this CPU supports.
     pub(crate) fn detect() -> Kernel {
-        Kernel::avx2().unwrap_or(Kernel::Portable)
+        Kernel::avx512().or_else(Kernel::avx2).unwrap_or(Kernel::Portable)
+    }
+
+    /// The AVX-512 kernel, if this CPU has AVX-512F besides AVX2 and FMA.
+    pub(crate) fn avx512() -> Option<Kernel> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if Kernel::avx2().is_some() && std::is_x86_feature_detected!("avx512f") {
+                return Some(Kernel::Avx512);
+            }
+        }
+        None
+    }
+
+    /// Whether this kernel runs the AVX2 + FMA code (single points, moments).
+    #[cfg(target_arch = "x86_64")]
+    pub(crate) fn has_avx2(self) -> bool {
+        matches!(self, Kernel::Avx2Fma | Kernel::Avx512)
     }
 
     /// The AVX2 + FMA kernel, if this CPU has both.
@@ -60,9 +82,10 @@ impl Kernel {
         let (xs, ys, ss) = (&xs[..n], &ys[..n], &ss[..n]);
         match self {
             Kernel::Portable => direct_portable(xs, ys, ss, p),
-            // SAFETY: `Avx2Fma` exists only once `avx2` and `fma` were detected on this CPU.
+            // SAFETY: `Avx2Fma` and `Avx512` exist only once `avx2` and `fma` were detected on
+            // this CPU.
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2Fma => unsafe { avx2::direct(xs, ys, ss, p) },
+            Kernel::Avx2Fma | Kernel::Avx512 => unsafe { avx2::direct(xs, ys, ss, p) },
         }
     }
 }
@@ -106,6 +129,16 @@ impl Kernel {
                 }
                 true
             },
+            // SAFETY: `Avx512` exists only once `avx512f` was detected; `mom` is long enough
+            // for order `q` (checked above).
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => unsafe {
+                match g.div_ceil(8) {
+                    1 => avx512::expand_many::<1>(mom, scale, ux, uy, q, out),
+                    _ => avx512::expand_many::<2>(mom, scale, ux, uy, q, out),
+                }
+                true
+            },
         }
     }
 }
@@ -125,7 +158,7 @@ impl Kernel {
         let (xs, ys, ss) = (&xs[..n], &ys[..n], &ss[..n]);
         let g = ps.len().min(out.len()).min(MANY);
         #[cfg(target_arch = "x86_64")]
-        if self == Kernel::Avx2Fma && g > 0 {
+        if self.has_avx2() && g > 0 {
             let mut px = [0.0f64; MANY];
             let mut py = [0.0f64; MANY];
             for l in 0..MANY {
@@ -137,10 +170,13 @@ impl Kernel {
             // SAFETY: `Avx2Fma` exists only once `avx2` and `fma` were detected; slices of equal
             // length.
             let ok = unsafe {
-                match g.div_ceil(4) {
-                    1 => avx2::direct_many::<1>(xs, ys, ss, &px, &py, &mut v),
-                    2 => avx2::direct_many::<2>(xs, ys, ss, &px, &py, &mut v),
-                    3 => avx2::direct_many::<3>(xs, ys, ss, &px, &py, &mut v),
+                match (self, g.div_ceil(4)) {
+                    // SAFETY (these two): `Avx512` exists only once `avx512f` was detected.
+                    (Kernel::Avx512, 1 | 2) => avx512::direct_many::<1>(xs, ys, ss, &px, &py, &mut v),
+                    (Kernel::Avx512, _) => avx512::direct_many::<2>(xs, ys, ss, &px, &py, &mut v),
+                    (_, 1) => avx2::direct_many::<1>(xs, ys, ss, &px, &py, &mut v),
+                    (_, 2) => avx2::direct_many::<2>(xs, ys, ss, &px, &py, &mut v),
+                    (_, 3) => avx2::direct_many::<3>(xs, ys, ss, &px, &py, &mut v),
                     _ => avx2::direct_many::<4>(xs, ys, ss, &px, &py, &mut v),
                 }
             };
@@ -434,5 +470,173 @@ mod avx2 {
         }
         // SAFETY: CPU features by the caller.
         unsafe { hsum(acc) + tail }
+    }
+}
+
+/// The 8-lane group kernels. The expansion is the AVX2 one lane for lane (the same operations in
+/// the same order, so the same bits); the direct sum replaces each pair's division by a
+/// reciprocal: `rcp14` (relative error at most `2^-14`) refined by two Newton steps
+/// `r <- r + r (1 - x r)` (each an FMA pair), so `r` is within `eps^2 + (1 + eps) u` of `1 / x`
+/// after each step (`eps` the error before it): `2^-28` after the first, below `1.13 u` after the
+/// second. The term `num / x` becomes `fma(num, r, acc)`: no rounding of its own beyond `r`'s,
+/// against one of the quotient. A pair therefore stays within the `4 u` per term beyond `d^4`
+/// that the module docs of [`crate::field`] allow ("Direct sums"), and the kernel's result within
+/// `(m + 13) u` of the real sum. Divisions run at 4 lanes per 8 cycles on this generation of
+/// CPUs whatever the vector width; the reciprocal runs on the FMA ports at 8 lanes per cycle.
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::{MANY, MAX_ORDER, PAIR_MAX, PAIR_MIN};
+    use std::arch::x86_64::*;
+
+    /// `1 / x` for `x` a normal number (see the module docs).
+    ///
+    /// # Safety
+    /// The CPU must support `avx512f`.
+    #[inline(always)]
+    unsafe fn recip(x: __m512d) -> __m512d {
+        // SAFETY: CPU features by the caller.
+        unsafe {
+            let one = _mm512_set1_pd(1.0);
+            let r = _mm512_rcp14_pd(x);
+            let r = _mm512_fmadd_pd(r, _mm512_fnmadd_pd(x, r, one), r);
+            _mm512_fmadd_pd(r, _mm512_fnmadd_pd(x, r, one), r)
+        }
+    }
+
+    /// See [`super::Kernel::direct_many`]: `8 NV` points in lanes; false (and `out` unusable)
+    /// if some product is out of range.
+    ///
+    /// # Safety
+    /// The CPU must support `avx512f`; `xs`, `ys`, `ss` of equal length; `NV <= 2`.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn direct_many<const NV: usize>(
+        xs: &[f64],
+        ys: &[f64],
+        ss: &[f64],
+        px: &[f64; MANY],
+        py: &[f64; MANY],
+        out: &mut [f64; MANY],
+    ) -> bool {
+        let n = ss.len();
+        debug_assert!(xs.len() == n && ys.len() == n && NV <= 2);
+        // SAFETY (whole body): threat indices below `n`, lane loads/stores within the 16-double
+        // arrays (`NV <= 2`); CPU features by the caller.
+        unsafe {
+            let mut pxv = [_mm512_setzero_pd(); NV];
+            let mut pyv = [_mm512_setzero_pd(); NV];
+            for v in 0..NV {
+                pxv[v] = _mm512_loadu_pd(px.as_ptr().add(8 * v));
+                pyv[v] = _mm512_loadu_pd(py.as_ptr().add(8 * v));
+            }
+            let lo = _mm512_set1_pd(PAIR_MIN);
+            let hi = _mm512_set1_pd(PAIR_MAX);
+            let mut ok: __mmask8 = 0xff;
+            let mut acc = [_mm512_setzero_pd(); NV];
+            let d4 = |x: __m512d, y: __m512d, v: usize| {
+                let dx = _mm512_sub_pd(pxv[v], x);
+                let dy = _mm512_sub_pd(pyv[v], y);
+                let d2 = _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy));
+                _mm512_mul_pd(d2, d2)
+            };
+            for c in 0..n / 2 {
+                let (i, j) = (2 * c, 2 * c + 1);
+                let (xi, yi, si) = (_mm512_set1_pd(xs[i]), _mm512_set1_pd(ys[i]), _mm512_set1_pd(ss[i]));
+                let (xj, yj, sj) = (_mm512_set1_pd(xs[j]), _mm512_set1_pd(ys[j]), _mm512_set1_pd(ss[j]));
+                for v in 0..NV {
+                    let x = d4(xi, yi, v);
+                    let y = d4(xj, yj, v);
+                    let xy = _mm512_mul_pd(x, y);
+                    // Ordered comparisons: NaN fails both.
+                    ok &= _mm512_cmp_pd_mask::<_CMP_GE_OQ>(xy, lo) & _mm512_cmp_pd_mask::<_CMP_LE_OQ>(xy, hi);
+                    let num = _mm512_fmadd_pd(si, y, _mm512_mul_pd(sj, x));
+                    acc[v] = _mm512_fmadd_pd(num, recip(xy), acc[v]);
+                }
+            }
+            if ok != 0xff {
+                return false;
+            }
+            if n % 2 == 1 {
+                let k = n - 1;
+                let (xk, yk, sk) = (_mm512_set1_pd(xs[k]), _mm512_set1_pd(ys[k]), _mm512_set1_pd(ss[k]));
+                for v in 0..NV {
+                    acc[v] = _mm512_add_pd(acc[v], _mm512_div_pd(sk, d4(xk, yk, v)));
+                }
+            }
+            for v in 0..NV {
+                _mm512_storeu_pd(out.as_mut_ptr().add(8 * v), acc[v]);
+            }
+            true
+        }
+    }
+
+    /// See [`super::Kernel::expand_many`]: `8 NV` points in lanes, each lane computed as the
+    /// AVX2 kernel computes it.
+    ///
+    /// # Safety
+    /// The CPU must support `avx512f`; `q <= MAX_ORDER`, `mom.len() >= (q+1)(q+2)`, `NV <= 2`.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn expand_many<const NV: usize>(
+        mom: &[f64],
+        scale: f64,
+        ux: &[f64; MANY],
+        uy: &[f64; MANY],
+        q: usize,
+        out: &mut [f64; MANY],
+    ) {
+        const N: usize = MAX_ORDER + 1;
+        debug_assert!(q < N && mom.len() >= (q + 1) * (q + 2) && NV <= 2);
+        // SAFETY (whole body): lane loads/stores within the 16-double arrays (`NV <= 2`), `mom`
+        // indices below `(q + 1) (q + 2)`; CPU features by the caller.
+        unsafe {
+            let zero = _mm512_setzero_pd();
+            let mut ar = [[zero; NV]; N];
+            let mut ai = [[zero; NV]; N];
+            let mut r2 = [zero; NV];
+            for v in 0..NV {
+                let x = _mm512_loadu_pd(ux.as_ptr().add(8 * v));
+                let y = _mm512_loadu_pd(uy.as_ptr().add(8 * v));
+                r2[v] = _mm512_fmadd_pd(x, x, _mm512_mul_pd(y, y));
+                // w = scale / u = scale conj(u) / |u|^2.
+                let k = _mm512_div_pd(_mm512_set1_pd(scale), r2[v]);
+                let wr = _mm512_mul_pd(k, x);
+                let wi = _mm512_sub_pd(zero, _mm512_mul_pd(k, y));
+                let (mut pr, mut pi) = (_mm512_set1_pd(1.0), zero);
+                for n in 0..=q {
+                    let c = _mm512_set1_pd((n + 1) as f64);
+                    ar[n][v] = _mm512_mul_pd(c, pr);
+                    ai[n][v] = _mm512_mul_pd(c, pi);
+                    let t = _mm512_fmsub_pd(pr, wr, _mm512_mul_pd(pi, wi));
+                    pi = _mm512_fmadd_pd(pr, wi, _mm512_mul_pd(pi, wr));
+                    pr = t;
+                }
+            }
+            let mut total = [zero; NV];
+            let two = _mm512_set1_pd(2.0);
+            let m0 = mom.as_ptr();
+            for n in 0..=q {
+                let base = n * (n + 1);
+                let mut sr = [zero; NV];
+                let mut si = [zero; NV];
+                for m in 0..n {
+                    let mr = _mm512_set1_pd(*m0.add(base + 2 * m));
+                    let mi = _mm512_set1_pd(*m0.add(base + 2 * m + 1));
+                    for v in 0..NV {
+                        // conj(a_m) M_nm
+                        sr[v] = _mm512_fmadd_pd(ar[m][v], mr, _mm512_fmadd_pd(ai[m][v], mi, sr[v]));
+                        si[v] = _mm512_fmadd_pd(ar[m][v], mi, _mm512_fnmadd_pd(ai[m][v], mr, si[v]));
+                    }
+                }
+                let mnn = _mm512_set1_pd(*m0.add(base + 2 * n));
+                for v in 0..NV {
+                    let re = _mm512_fmsub_pd(ar[n][v], sr[v], _mm512_mul_pd(ai[n][v], si[v]));
+                    let norm = _mm512_fmadd_pd(ar[n][v], ar[n][v], _mm512_mul_pd(ai[n][v], ai[n][v]));
+                    total[v] = _mm512_add_pd(total[v], _mm512_fmadd_pd(two, re, _mm512_mul_pd(norm, mnn)));
+                }
+            }
+            for v in 0..NV {
+                let inv_r4 = _mm512_div_pd(_mm512_set1_pd(1.0), _mm512_mul_pd(r2[v], r2[v]));
+                _mm512_storeu_pd(out.as_mut_ptr().add(8 * v), _mm512_mul_pd(total[v], inv_r4));
+            }
+        }
     }
 }

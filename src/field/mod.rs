@@ -108,7 +108,7 @@
 //!
 //! Direct sums add terms in pairs with one division, `a / x + b / y = (a y + b x) / (x y)`, in
 //! four independent lanes (module `kernel`), with AVX2 + FMA when the CPU has them (detected at
-//! run time) and plain `f64` otherwise; extreme distances, where some `x y` is not a normal number
+//! run time; AVX-512F for groups of points, below) and plain `f64` otherwise; extreme distances, where some `x y` is not a normal number
 //! (or NaN), sum term by term. Per term: `dx`, `dy` one rounding each; `d^2` two (FMA:
 //! `fma(dx, dx, dy * dy)`) or three; `d^4` one more: `d^4` is within `9 u` relative of the real
 //! value (second order neglected, as everywhere here), and so is each real term `s / d^4`
@@ -117,10 +117,13 @@
 //! term either way), `x y` (one) and the division (one): at most `4 u` per term beyond the `9 u`,
 //! all on non-negative quantities (the unpaired block of 4 and the tail: one division, `1 u`).
 //! The lanes and the tail are sums of non-negative terms: `(m - 1) u` relative for `m` terms, in
-//! any order. Every kernel result is therefore within `(m + 13) u` relative of the real sum of
-//! its `m` terms (first order), far inside the per-threat allowance below, whichever kernel runs.
-//! A kernel's result depends only on its input, so both kernels are deterministic (they may
-//! differ from each other in the last bits).
+//! any order. Every kernel result is therefore within `(m + 12) u` relative of the real sum of
+//! its `m` terms (first order). On CPUs with AVX-512F the group sums (points in 8 lanes) replace
+//! each pair's division by a reciprocal refined by two Newton steps, within `1.13 u` of `1 / (x y)`,
+//! and add `num · r` with one FMA (module `kernel`, `avx512`): `0.13 u` more per pair, still
+//! within `(m + 13) u`, the bound every kernel is held to here, far inside the per-threat
+//! allowance below. A kernel's result depends only on its input, so every kernel is
+//! deterministic (they may differ from each other in the last bits).
 //!
 //! *Rounding.* All terms are non-negative, so a floating-point sum of `n` of them has relative
 //! error at most `n u` (`u = 2^-53`). A node's scaled moments (`|t| <= 1`) carry absolute errors

@@ -507,6 +507,7 @@ fn paired_direct_sums_survive_extreme_distances() {
 fn kernels() -> Vec<Kernel> {
     let mut v = vec![Kernel::Portable];
     v.extend(Kernel::avx2());
+    v.extend(Kernel::avx512());
     v
 }
 
@@ -661,6 +662,52 @@ fn exceedance_near_the_no_fly_threshold_in_a_dense_field() {
         // The threshold at the point's own value, and the generator's radius.
         for th in [d, d * (1.0 + 1e-10), d * (1.0 - 1e-10), 1.0 / 1.7f64.powi(4)] {
             assert_exceedance(&f, *p, th);
+        }
+    }
+}
+
+/// The group kernels (points in lanes) on raw slices: every lane within the direct-sum rounding
+/// bound `(m + 13) u` of the exact sum (module docs, "Direct sums"; the AVX-512 kernel's Newton
+/// reciprocals included), for every group size and every kernel, and a threat on one point of
+/// the group gives that point `+inf` (the term-by-term fallback) without spoiling the others.
+#[test]
+fn group_kernels_meet_the_direct_rounding_bound() {
+    use super::kernel::MANY;
+    let mut rng = ChaCha8Rng::seed_from_u64(0x6a7);
+    for k in kernels() {
+        for round in 0..400 {
+            let n = rng.random_range(0..70usize);
+            let g = 1 + round % MANY;
+            let xs: Vec<f64> = (0..n).map(|_| rng.random_range(-5e3..5e3)).collect();
+            let ys: Vec<f64> = (0..n).map(|_| rng.random_range(-5e3..5e3)).collect();
+            let ss: Vec<f64> = (0..n).map(|_| rng.random_range(1e-3..10.0)).collect();
+            let mut ps: Vec<Vec2> = (0..g).map(|_| Vec2::new(rng.random_range(-6e3..6e3), rng.random_range(-6e3..6e3))).collect();
+            let on = (round % 7 == 3 && n > 0).then(|| {
+                let j = rng.random_range(0..g);
+                ps[j] = Vec2::new(xs[n / 2], ys[n / 2]);
+                j
+            });
+            let mut out = [0.0; MANY];
+            k.direct_many(&xs, &ys, &ss, &ps, &mut out);
+            for (j, p) in ps.iter().enumerate() {
+                if on == Some(j) {
+                    assert_eq!(out[j], f64::INFINITY, "{k:?}: a threat on point {j}");
+                    continue;
+                }
+                // Reference: the same terms divided one by one and summed in order, itself
+                // within `(n + 9) u` of the real sum; the bound allows both errors. One Newton
+                // step fewer (2^-28) would miss it by five orders of magnitude.
+                let terms: Vec<f64> = (0..n)
+                    .map(|i| {
+                        let (dx, dy) = (p.x - xs[i], p.y - ys[i]);
+                        let d2 = dx * dx + dy * dy;
+                        ss[i] / (d2 * d2)
+                    })
+                    .collect();
+                let exact: f64 = terms.iter().sum();
+                let bound = (n as f64 + 13.0 + 12.0) * f64::EPSILON / 2.0 * exact;
+                assert!((out[j] - exact).abs() <= bound, "{k:?} n {n} g {g}: {} vs {exact}", out[j]);
+            }
         }
     }
 }

@@ -689,9 +689,9 @@ fn node_weights(node: &mut Node, xs: &[f64], ys: &[f64], ss: &[f64]) {
 fn node_moments(node: &Node, xs: &[f64], ys: &[f64], ss: &[f64], block: &mut [f64], kernel: Kernel) {
     match kernel {
         Kernel::Portable => node_moments_body(node, xs, ys, ss, block),
-        // SAFETY: `Avx2Fma` exists only once `avx2` and `fma` were detected on this CPU.
+        // SAFETY: both exist only once `avx2` and `fma` were detected on this CPU.
         #[cfg(target_arch = "x86_64")]
-        Kernel::Avx2Fma => unsafe { node_moments_avx2(node, xs, ys, ss, block) },
+        Kernel::Avx2Fma | Kernel::Avx512 => unsafe { node_moments_avx2(node, xs, ys, ss, block) },
     }
 }
 
