@@ -35,6 +35,9 @@ pub struct NoFlyIndex {
     /// Per no-fly triangle: the cell of its box's lower-left corner (x, y), for counting a
     /// triangle that spans several cells once.
     first_cell: Vec<(u32, u32)>,
+    /// Per no-fly triangle: its vertex indices (stable across insertions), so that the next
+    /// index of the same triangulation copies the positions of the triangles it shares.
+    verts: Vec<[usize; 3]>,
     region: RectAirspace,
 }
 
@@ -62,7 +65,8 @@ impl<K: PartialEq> KeptNoFlyIndex<K> {
         {
             return index.clone();
         }
-        let index = std::sync::Arc::new(NoFlyIndex::new(tri, no_fly, region));
+        let previous = self.kept.as_ref().filter(|(_, b, _)| *b == bits).map(|(_, _, i)| &**i);
+        let index = std::sync::Arc::new(NoFlyIndex::with_previous(tri, no_fly, region, previous));
         self.kept = Some((state, bits, index.clone()));
         index
     }
@@ -77,6 +81,62 @@ impl<K: PartialEq> KeptNoFlyIndex<K> {
     pub(crate) fn is_kept(&self) -> bool {
         self.kept.is_some()
     }
+}
+
+/// The triangle's vertices in a fixed order, the same whatever the triangulation's numbering:
+/// rotated (orientation kept) to start at the least vertex by `(x, y)` bits. A triangle's
+/// keep-out contribution is then a function of its position alone.
+pub fn canonical(v: [Vec2; 3]) -> [Vec2; 3] {
+    let bits = |p: Vec2| (p.x.to_bits(), p.y.to_bits());
+    let first = (0..3).min_by_key(|&i| bits(v[i])).unwrap_or(0);
+    [v[first], v[(first + 1) % 3], v[(first + 2) % 3]]
+}
+
+/// Boxes of the triangles no-fly in exactly one of `a` and `b` (compared by their vertices):
+/// where a keep-out length may differ between the two decisions (`O(f)` for `f` triangles).
+pub fn changed_boxes(a: &NoFlyIndex, b: &NoFlyIndex) -> Vec<[f64; 4]> {
+    use std::collections::HashSet;
+    let key = |v: &[Vec2; 3]| v.map(|p| (p.x.to_bits(), p.y.to_bits()));
+    // Both lists are in triangle-index order, and an insertion renumbers few triangles: a merge
+    // by index pairs off the unchanged ones; the rest are compared by their vertices.
+    let (mut i, mut j) = (0, 0);
+    let (mut only_a, mut only_b) = (Vec::new(), Vec::new());
+    let (ta, tb) = (&a.triangles, &b.triangles);
+    while i < ta.len() || j < tb.len() {
+        match (ta.get(i), tb.get(j)) {
+            (Some(x), Some(y)) if x.0 == y.0 => {
+                if key(&x.1) != key(&y.1) {
+                    only_a.push(x);
+                    only_b.push(y);
+                }
+                i += 1;
+                j += 1;
+            }
+            (Some(x), Some(y)) if x.0 < y.0 => {
+                only_a.push(x);
+                i += 1;
+            }
+            (Some(x), None) => {
+                only_a.push(x);
+                i += 1;
+            }
+            (_, Some(y)) => {
+                only_b.push(y);
+                j += 1;
+            }
+            (None, None) => break,
+        }
+    }
+    let in_a: HashSet<_> = only_a.iter().map(|t| key(&t.1)).collect();
+    let in_b: HashSet<_> = only_b.iter().map(|t| key(&t.1)).collect();
+    let changed_a = only_a.iter().filter(|t| !in_b.contains(&key(&t.1)));
+    let changed_b = only_b.iter().filter(|t| !in_a.contains(&key(&t.1)));
+    changed_a.chain(changed_b).map(|t| t.2).collect()
+}
+
+/// The box `[x0, y0, x1, y1]` of a triangle (m).
+pub fn triangle_box(t: &[Vec2; 3]) -> [f64; 4] {
+    tri_box(t)
 }
 
 fn tri_box(t: &[Vec2; 3]) -> [f64; 4] {
@@ -95,12 +155,34 @@ fn boxes_meet(a: &[f64; 4], b: &[f64; 4]) -> bool {
 impl NoFlyIndex {
     /// Index the triangles of `tri` flagged in `no_fly` (one flag per triangle), in `region`.
     pub fn new(tri: &Triangulation, no_fly: &[bool], region: &Region) -> NoFlyIndex {
-        let triangles: Vec<(usize, [Vec2; 3], [f64; 4])> = no_fly
-            .iter()
-            .enumerate()
-            .filter(|&(_, &f)| f)
-            .map(|(t, _)| {
-                let v = tri.triangle_positions(t);
+        NoFlyIndex::with_previous(tri, no_fly, region, None)
+    }
+
+    /// [`NoFlyIndex::new`], taking the vertex positions of every triangle it shares with
+    /// `previous` (an index of an earlier state of the same triangulation) from there: the same
+    /// index, without the random reads of the vertices (most of its build after an insertion).
+    pub fn with_previous(tri: &Triangulation, no_fly: &[bool], region: &Region, previous: Option<&NoFlyIndex>) -> NoFlyIndex {
+        use rayon::prelude::*;
+        let ids: Vec<usize> = no_fly.par_iter().enumerate().filter(|&(_, &f)| f).map(|(t, _)| t).collect();
+        let verts: Vec<[usize; 3]> = ids.par_iter().map(|&t| tri.triangle(t)).collect();
+        // Positions of the triangles `previous` holds with the same vertices (both in index order).
+        let mut known: Vec<Option<[Vec2; 3]>> = vec![None; ids.len()];
+        if let Some(p) = previous {
+            let mut j = 0;
+            for (k, &t) in ids.iter().enumerate() {
+                while j < p.triangles.len() && p.triangles[j].0 < t {
+                    j += 1;
+                }
+                if j < p.triangles.len() && p.triangles[j].0 == t && p.verts[j] == verts[k] {
+                    known[k] = Some(p.triangles[j].1);
+                }
+            }
+        }
+        let triangles: Vec<(usize, [Vec2; 3], [f64; 4])> = ids
+            .par_iter()
+            .zip(known.par_iter())
+            .map(|(&t, k)| {
+                let v = k.unwrap_or_else(|| canonical(tri.triangle_positions(t)));
                 (t, v, tri_box(&v))
             })
             .collect();
@@ -124,9 +206,10 @@ impl NoFlyIndex {
             items: Vec::new(),
             first_cell: Vec::new(),
             triangles,
+            verts,
             region: RectAirspace { min: region.min, max: region.max },
         };
-        let ranges: Vec<(usize, usize, usize, usize)> = index.triangles.iter().map(|(_, _, b)| index.cell_range(b)).collect();
+        let ranges: Vec<(usize, usize, usize, usize)> = index.triangles.par_iter().map(|(_, _, b)| index.cell_range(b)).collect();
         index.first_cell = ranges.iter().map(|&(x0, y0, _, _)| (x0 as u32, y0 as u32)).collect();
         // Two passes: count, then fill (CSR).
         let mut counts = vec![0u32; nx * ny];
@@ -200,6 +283,14 @@ impl NoFlyIndex {
         let shape = Shape::of(piece);
         // Cells visited in order; a triangle in several cells is counted once (by its first cell
         // within the range).
+        // The complete length is summed in increasing order of the terms, not in the order the
+        // grid yields them: it then depends on the set of triangles the piece meets, not on the
+        // grid (whose cells follow the number of triangles) or the triangles' numbering, so a
+        // leg kept from an earlier decision keeps its length when no triangle it meets changed
+        // (`trajectory::LegMemo`).
+        let mut terms = [0.0f64; 16];
+        let mut n = 0usize;
+        let mut more: Vec<f64> = Vec::new();
         let mut total = 0.0;
         for y in y0..=y1 {
             for x in x0..=x1 {
@@ -216,14 +307,34 @@ impl NoFlyIndex {
                     if !may_meet(&shape, v) {
                         continue;
                     }
-                    total += piece.length_inside_triangle(v[0], v[1], v[2]);
+                    let inside = piece.length_inside_triangle(v[0], v[1], v[2]);
+                    if inside == 0.0 {
+                        continue;
+                    }
+                    total += inside;
                     if total > limit {
                         return (total, false);
+                    }
+                    if n < terms.len() {
+                        terms[n] = inside;
+                        n += 1;
+                    } else {
+                        more.push(inside);
                     }
                 }
             }
         }
-        (total, true)
+        if n <= 1 {
+            return (total, true);
+        }
+        let terms = if more.is_empty() {
+            &mut terms[..n]
+        } else {
+            more.extend_from_slice(&terms[..n]);
+            &mut more[..]
+        };
+        terms.sort_unstable_by(f64::total_cmp);
+        (terms.iter().sum(), true)
     }
 
     /// Length (m) of `piece` outside the region. Exact.

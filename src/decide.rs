@@ -359,6 +359,8 @@ pub fn plan_mission_by(s: &Scenario, opts: &PlanOptions, policy: assignment::Pol
     let solver = opts.solver;
     let clock = Instant::now();
     let mut planner = Planner::for_scenario(s)?;
+    // A simulation of this plan replans from its legs (`RouteMemos`).
+    planner.route_memos = Some(std::sync::Arc::new(RouteMemos::new(s.uavs.len())));
     let agents = Agent::initial(s);
     let targets: Vec<usize> = (0..s.targets.len()).collect();
     let decision = planner.decide(s, &agents, &targets, Targeting::Policy(policy, solver))?;
@@ -375,6 +377,100 @@ pub fn plan_mission_by(s: &Scenario, opts: &PlanOptions, policy: assignment::Pol
     timings.assignment += t_patterns.elapsed().as_secs_f64();
     timings.total = clock.elapsed().as_secs_f64();
     Ok(MissionPlan { scenario: s.clone(), planner, decision, patterns, patterns_missing, solver, timings })
+}
+
+/// The corridor legs of every UAV's last construction, kept from one decision to the next
+/// ([`trajectory::LegMemo`]): a UAV replanned after a pop-up or a strike computes only the legs
+/// its previous construction did not ask for, or whose keep-out length may have changed, and
+/// gets the route a fresh construction gives, bit for bit.
+///
+/// Each UAV's memo remembers the airspace its keep-out lengths were measured in (the decision's
+/// [`NoFlyIndex`] and the no-fly triangles its route was allowed to cross); before the next
+/// construction every leg meeting a triangle whose keep-out status changed forgets its tests
+/// (`K_old Δ K_new ⊆ (no-fly_old Δ no-fly_new) ∪ (allowed_old Δ allowed_new)`, triangles
+/// compared by their vertices).
+#[derive(Debug, Default)]
+pub struct RouteMemos {
+    uavs: Vec<std::sync::Mutex<UavMemo>>,
+    /// Recent no-fly changes between two indexes, computed once for every UAV (the `Arc`s keep
+    /// both alive, so their addresses identify them).
+    diffs: std::sync::Mutex<Vec<NoFlyDiff>>,
+}
+
+type NoFlyDiff = (std::sync::Arc<NoFlyIndex>, std::sync::Arc<NoFlyIndex>, std::sync::Arc<Vec<[f64; 4]>>);
+
+/// Most no-fly differences [`RouteMemos`] keeps.
+const KEPT_DIFFS: usize = 4;
+
+#[derive(Debug, Default)]
+struct UavMemo {
+    legs: trajectory::LegMemo,
+    /// The index and the allowed triangles (canonical vertices) the kept tests were made in.
+    airspace: Option<(std::sync::Arc<NoFlyIndex>, Vec<[Vec2; 3]>)>,
+}
+
+impl RouteMemos {
+    /// Empty memos for `uavs` UAVs (scenario indices).
+    pub fn new(uavs: usize) -> RouteMemos {
+        RouteMemos { uavs: (0..uavs).map(|_| Default::default()).collect(), diffs: Default::default() }
+    }
+
+    /// Legs answered from the memos instead of evaluated, over their lifetime (all UAVs).
+    pub fn hits(&self) -> u64 {
+        self.uavs.iter().map(|m| m.lock().unwrap_or_else(|e| e.into_inner()).legs.hits()).sum()
+    }
+
+    /// Boxes of the triangles no-fly in exactly one of `old` and `new`.
+    fn changed(&self, old: &std::sync::Arc<NoFlyIndex>, new: &std::sync::Arc<NoFlyIndex>) -> std::sync::Arc<Vec<[f64; 4]>> {
+        if std::sync::Arc::ptr_eq(old, new) {
+            return std::sync::Arc::default();
+        }
+        let mut diffs = self.diffs.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, _, d)) = diffs.iter().find(|(a, b, _)| std::sync::Arc::ptr_eq(a, old) && std::sync::Arc::ptr_eq(b, new)) {
+            return d.clone();
+        }
+        let d = std::sync::Arc::new(crate::airspace::changed_boxes(old, new));
+        if diffs.len() >= KEPT_DIFFS {
+            diffs.remove(0);
+        }
+        diffs.push((old.clone(), new.clone(), d.clone()));
+        d
+    }
+
+    /// The corridor route of UAV `uav` with its kept legs, made valid for this airspace first.
+    #[allow(clippy::too_many_arguments)]
+    fn corridor_route(
+        &self,
+        uav: usize,
+        tri: &Triangulation,
+        index: &std::sync::Arc<NoFlyIndex>,
+        allowed: &[usize],
+        start: Pose,
+        portals: &[Portal],
+        goal: Vec2,
+        r_min: f64,
+    ) -> trajectory::CorridorRoute {
+        let airspace = RouteAirspace { index, allowed };
+        let Some(cell) = self.uavs.get(uav) else {
+            return trajectory::corridor_route(start, portals, goal, r_min, &airspace);
+        };
+        let mut memo = cell.lock().unwrap_or_else(|e| e.into_inner());
+        let allowed_now: Vec<[Vec2; 3]> = allowed.iter().map(|&t| crate::airspace::canonical(tri.triangle_positions(t))).collect();
+        if let Some((old, old_allowed)) = &memo.airspace {
+            let mut changed: Vec<[f64; 4]> = self.changed(old, index).to_vec();
+            let same = |a: &[Vec2; 3], b: &[Vec2; 3]| a.iter().zip(b).all(|(p, q)| p.x.to_bits() == q.x.to_bits() && p.y.to_bits() == q.y.to_bits());
+            for t in old_allowed.iter().filter(|t| !allowed_now.iter().any(|u| same(t, u))) {
+                changed.push(crate::airspace::triangle_box(t));
+            }
+            for t in allowed_now.iter().filter(|t| !old_allowed.iter().any(|u| same(t, u))) {
+                changed.push(crate::airspace::triangle_box(t));
+            }
+            memo.legs.invalidate(&changed);
+        }
+        let route = trajectory::corridor_route_with(start, portals, goal, r_min, &airspace, &mut memo.legs);
+        memo.airspace = Some((index.clone(), allowed_now));
+        route
+    }
 }
 
 /// The portals of a path given as the triangulation edges of its waypoints, with their windows
@@ -397,7 +493,8 @@ pub fn portals(tri: &Triangulation, mids: &[usize], safe_distance: f64) -> Vec<P
 pub fn build_route(
     tri: &Triangulation,
     no_fly: &[bool],
-    no_fly_index: &NoFlyIndex,
+    no_fly_index: &std::sync::Arc<NoFlyIndex>,
+    memos: Option<&RouteMemos>,
     scenario: &Scenario,
     agent: &Agent,
     target: usize,
@@ -419,8 +516,13 @@ pub fn build_route(
             let mut allowed: Vec<usize> = start_tris.iter().chain(goal_tris).copied().collect();
             allowed.sort_unstable();
             allowed.dedup();
-            let airspace = RouteAirspace { index: no_fly_index, allowed: &allowed };
-            let c = trajectory::corridor_route(agent.pose, &portals, goal, r_min, &airspace);
+            let c = match memos {
+                Some(m) => m.corridor_route(agent.uav, tri, no_fly_index, &allowed, agent.pose, &portals, goal, r_min),
+                None => {
+                    let airspace = RouteAirspace { index: no_fly_index, allowed: &allowed };
+                    trajectory::corridor_route(agent.pose, &portals, goal, r_min, &airspace)
+                }
+            };
             (c.waypoints, c.trajectory, Some(c.pulled_length))
         }
     };
@@ -513,7 +615,8 @@ impl Planner {
 
         let t_traj = Instant::now();
         let no_fly_index = self.no_fly_index(&paths.graph.no_fly, &scenario.region);
-        let no_fly_index = &*no_fly_index;
+        let no_fly_index = &no_fly_index;
+        let memos = self.route_memos.as_deref();
         let tri = &self.triangulation;
         let graph = &paths.graph;
         let mut planned: Vec<Option<(Route, Vec<usize>, usize)>> = agents
@@ -528,6 +631,7 @@ impl Planner {
                     tri,
                     &graph.no_fly,
                     no_fly_index,
+                    memos,
                     scenario,
                     agent,
                     targets[col],
@@ -583,6 +687,53 @@ impl Planner {
 mod tests {
     use super::*;
     use crate::generate::{GenerateParams, generate};
+
+    /// A UAV's kept legs give the route of a fresh construction, bit for bit, after its
+    /// airspace changed under them (no-fly triangles added and removed across its corridor, its
+    /// start moved): the legs meeting a changed triangle are tested again, the others answer
+    /// from the memo. The changes do change routes (a memo that forgot nothing would fail).
+    #[test]
+    fn kept_legs_follow_airspace_changes_exactly() {
+        use rand::{Rng, SeedableRng};
+        let (mut changed_routes, mut checked) = (0, 0);
+        for seed in 0..6u64 {
+            let s = generate(&GenerateParams { uavs: 6, targets: 2, threats: 300, seed, ..GenerateParams::default() }).unwrap();
+            let mut planner = Planner::for_scenario(&s).unwrap();
+            let starts: Vec<Vec2> = s.uavs.iter().map(|u| u.position).collect();
+            let goals: Vec<Vec2> = s.targets.iter().map(|t| t.position).collect();
+            let set = planner.paths(&starts, &goals);
+            let tri = &planner.triangulation;
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            // Airspaces: the graph's no-fly triangles, then with a third of all flags flipped.
+            let a_flags = set.graph.no_fly.clone();
+            let b_flags: Vec<bool> = a_flags.iter().map(|&f| f ^ rng.random_bool(0.3)).collect();
+            let index_a = std::sync::Arc::new(NoFlyIndex::new(tri, &a_flags, &s.region));
+            let index_b = std::sync::Arc::new(NoFlyIndex::new(tri, &b_flags, &s.region));
+            let memos = RouteMemos::new(s.uavs.len());
+            for (i, u) in s.uavs.iter().enumerate() {
+                let Some(path) = set.path(i, 0) else { continue };
+                let mids: Vec<usize> = path.waypoints.iter().map(|&w| set.graph.midpoint_edge(w)).collect();
+                let ports = portals(tri, &mids, s.planner.safe_distance);
+                let (goal, r) = (goals[0], u.min_turn_radius);
+                let start = Pose::new(u.position, u.heading);
+                let first = memos.corridor_route(i, tri, &index_a, &[], start, &ports, goal, r);
+                // Fly a little and replan in the other airspace, from the kept legs.
+                let moved = first.trajectory.pose_at(0.02 * first.trajectory.length());
+                for (index, from) in [(&index_b, start), (&index_b, moved), (&index_a, moved)] {
+                    let kept = memos.corridor_route(i, tri, index, &[], from, &ports, goal, r);
+                    let fresh = trajectory::corridor_route(from, &ports, goal, r, &RouteAirspace { index, allowed: &[] });
+                    assert_eq!(kept.trajectory, fresh.trajectory, "seed {seed} uav {i}");
+                    assert_eq!(kept.waypoints, fresh.waypoints, "seed {seed} uav {i}");
+                    checked += 1;
+                    if std::sync::Arc::ptr_eq(index, &index_b) && from == start {
+                        changed_routes += usize::from(fresh.trajectory != first.trajectory);
+                    }
+                }
+            }
+        }
+        assert!(checked >= 60, "{checked} routes checked");
+        assert!(changed_routes >= 5, "the airspace change altered only {changed_routes} routes");
+        }
 
     /// Keep-out lengths equal a fine sampling of the trajectory located in the triangulation.
     #[test]

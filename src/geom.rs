@@ -8,6 +8,12 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::f64::consts::{PI, TAU};
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 
+/// Squared norms in `[NORM_FAST_MIN, NORM_FAST_MAX]` take the fast path of [`Vec2::norm`]: the
+/// squares are normal numbers there (no gradual underflow), and far from overflow.
+const NORM_FAST_MIN: f64 = 1e-290;
+/// See [`NORM_FAST_MIN`].
+const NORM_FAST_MAX: f64 = 1e290;
+
 /// A point or a vector of the plane, in metres. Serialised as `[x, y]`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Vec2 {
@@ -52,10 +58,13 @@ impl Vec2 {
         self.dot(self)
     }
 
-    /// Euclidean norm (m).
+    /// Euclidean norm (m): `sqrt(x² + y²)`, within 2 ulp of the real norm, where the squares
+    /// neither overflow nor lose precision to underflow; `hypot` (libm, four times slower) only
+    /// outside that range.
     #[inline]
     pub fn norm(self) -> f64 {
-        self.x.hypot(self.y)
+        let s = self.x * self.x + self.y * self.y;
+        if (NORM_FAST_MIN..=NORM_FAST_MAX).contains(&s) { s.sqrt() } else { self.x.hypot(self.y) }
     }
 
     /// Distance to another point (m).

@@ -145,6 +145,10 @@ pub struct Planner {
     /// The no-fly index of the last decision ([`Planner::no_fly_index`]), with the
     /// triangulation and field state it indexed.
     no_fly_index: crate::airspace::KeptNoFlyIndex<crate::graph::FieldKey>,
+    /// The UAVs' corridor legs kept from one decision to the next ([`crate::decide::RouteMemos`];
+    /// `None`: every construction starts afresh). Routes are the same either way. Shared by the
+    /// copies of a planner.
+    pub route_memos: Option<std::sync::Arc<crate::decide::RouteMemos>>,
 }
 
 /// Full shortest-path trees from target positions over the midpoints ([`search::tree`]), valid
@@ -188,7 +192,7 @@ impl Planner {
         );
         let triangulation = triangulation?;
         let timings = Timings { triangulation: t_tri, threat_field: t_field, total: clock.elapsed().as_secs_f64(), ..Timings::default() };
-        Ok(Planner { region, params, triangulation, field, timings, measure: true, field_values: None, keep_trees: false, target_trees: None, no_fly_index: Default::default() })
+        Ok(Planner { region, params, triangulation, field, timings, measure: true, field_values: None, keep_trees: false, target_trees: None, no_fly_index: Default::default(), route_memos: None })
     }
 
     /// The planner of a scenario's t = 0 state.

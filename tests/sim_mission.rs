@@ -325,3 +325,32 @@ fn a_start_outside_the_region_is_routed() {
     // Only the way in lies outside.
     assert!(r.keep_out.outside_region_length > 0.0 && r.keep_out.outside_region_length < 1000.0, "{}", r.keep_out.outside_region_length);
 }
+
+/// The UAVs' corridor legs kept from one decision to the next (`decide::RouteMemos`) change
+/// nothing: missions with pop-ups, replans and reassignments, in fields dense enough for
+/// no-fly triangles to change at every insertion, give the same sim.json, bit for bit, as
+/// missions whose every construction starts afresh; and the memos are used.
+#[test]
+fn kept_corridor_legs_give_the_routes_of_fresh_constructions() {
+    use uavcoop::decide::{PlanOptions, plan_mission_with};
+    use uavcoop::sim::simulate_planned;
+    let mut hits = 0;
+    for seed in 0..4u64 {
+        let p = uavcoop::generate::GenerateParams { seed: 40 + seed, popups: 5, threats: 150 + 100 * seed as usize, ..Default::default() };
+        let mut s = uavcoop::generate::generate(&p).unwrap();
+        for (k, pop) in s.popups.iter_mut().enumerate() {
+            pop.time = Some(15.0 + 12.0 * k as f64);
+        }
+        let opts = SimOptions::default();
+        let kept = plan_mission_with(&s, &PlanOptions::default()).unwrap();
+        let memos = kept.planner.route_memos.clone().expect("a plan keeps its UAVs' legs");
+        let mut fresh = kept.clone();
+        fresh.planner.route_memos = None;
+        let a = simulate_planned(&s, kept, &opts).unwrap();
+        let b = simulate_planned(&s, fresh, &opts).unwrap();
+        assert!(a.events.iter().any(|e| matches!(e.kind, EventKind::Replan(_))), "seed {seed}: no replan");
+        assert_eq!(strip_times(&uavcoop::export::sim::sim_json(&a)), strip_times(&uavcoop::export::sim::sim_json(&b)), "seed {seed}");
+        hits += memos.hits();
+    }
+    assert!(hits > 1000, "the memos were hardly used: {hits} hits");
+}

@@ -10,9 +10,13 @@
 //! [`BENCH_FLOWN`] of its trajectory; that is the state before the event. The pop-up (strength 1)
 //! appears at the centre of the region, slightly off the lattice of round coordinates.
 //!
-//! [`BENCH_RUNS`] pop-ups appear one after the other near the centre, each an event timed on the
-//! evolving state (median reported, and the first); the from-scratch plan is of the state after
-//! the last one, timed once, and its routes are compared with the last event's.
+//! [`BENCH_RUNS`] pop-ups appear one after the other near the centre, [`BENCH_GAP`] of flight
+//! apart (every UAV flies on along the route of the previous event), each an event timed on the
+//! evolving state (median reported, and the first); the from-scratch plan is of the state at the
+//! last one, timed once, and its routes are compared with the last event's: waypoints, and the
+//! trajectories bit for bit. As in a simulation, the UAVs' corridor legs are kept from one
+//! decision to the next (`decide::RouteMemos`), from the t = 0 plan on; the from-scratch plan
+//! keeps none.
 
 use crate::decide::{Agent, Targeting};
 use crate::generate::{GenerateParams, generate};
@@ -33,7 +37,9 @@ pub const BENCH_SPACING: f64 = 300.0;
 /// Fraction of its t = 0 trajectory every UAV has flown before the pop-up.
 pub const BENCH_FLOWN: f64 = 0.3;
 /// Timed repetitions of the incremental event (the median is reported).
-pub const BENCH_RUNS: usize = 3;
+pub const BENCH_RUNS: usize = 5;
+/// Flight between two successive pop-ups (s): every UAV flies on along its new route.
+pub const BENCH_GAP: f64 = 10.0;
 
 /// Stage times of one incremental pop-up event (s).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -118,6 +124,8 @@ pub struct EventBenchReport {
     pub differing_routes: usize,
     /// Of those, how many have path weights within 1e-9 relative (a tie SPEC §3 allows).
     pub tied_routes: usize,
+    /// Routes whose trajectories equal the from-scratch ones bit for bit.
+    pub identical_trajectories: usize,
     /// Search figures of the last incremental replan.
     pub stats: ReplanStats,
 }
@@ -171,8 +179,8 @@ impl fmt::Display for EventBenchReport {
         )?;
         write!(
             f,
-            "  routes differing from scratch: {} of {} ({} of them exact ties within 1e-9)",
-            self.differing_routes, self.uavs, self.tied_routes
+            "  routes differing from scratch: {} of {} ({} of them exact ties within 1e-9); trajectories identical bit for bit: {}",
+            self.differing_routes, self.uavs, self.tied_routes, self.identical_trajectories
         )
     }
 }
@@ -207,12 +215,14 @@ pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchR
     };
     let scenario = generate(&p)?;
     let mut planner = Planner::for_scenario(&scenario).map_err(crate::sim::SimError::from)?;
+    planner.route_memos = Some(std::sync::Arc::new(crate::decide::RouteMemos::new(scenario.uavs.len())));
     let targets: Vec<usize> = (0..scenario.targets.len()).collect();
     let keep: Vec<usize> = (0..uavs).map(|i| i % scenario.targets.len()).collect();
     let start = Agent::initial(&scenario);
     let d0 = planner.decide(&scenario, &start, &targets, Targeting::Keep(&keep)).map_err(crate::sim::SimError::from)?;
     let clock = Instant::now();
     let mut live = LiveGraph::from_graph(&planner.triangulation, planner.params, &d0.paths.graph);
+    live.route_memos = planner.route_memos.clone();
     let goals: Vec<Vec2> = scenario.targets.iter().map(|t| t.position).collect();
     live.prepare(&planner.triangulation, &goals);
     let seed_live = clock.elapsed().as_secs_f64();
@@ -229,8 +239,12 @@ pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchR
     // Successive pop-ups on one state, as in a mission (the first also pays the growth of the
     // arrays copied with their exact length at seeding).
     let mut runs: Vec<EventTimes> = Vec::with_capacity(BENCH_RUNS);
-    let mut last = None;
+    let mut last: Option<crate::sim::live::LiveDecision> = None;
     for &popup in &popups {
+        for r in last.iter().flat_map(|d| &d.routes) {
+            let flown = BENCH_GAP * scenario.uavs[r.uav].speed;
+            agents[r.uav].pose = r.trajectory.pose_at(flown.min(r.trajectory.length()));
+        }
         let cpu0 = process_cpu_seconds();
         let legs0 = LEGS_EVALUATED.load(Ordering::Relaxed);
         let clock = Instant::now();
@@ -293,11 +307,13 @@ pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchR
     // Equivalence.
     let mut differing_routes = 0;
     let mut tied_routes = 0;
+    let mut identical_trajectories = 0;
     for (i, a) in d.routes.iter().enumerate() {
         let Some(b) = live_d.routes.iter().find(|r| r.uav == a.uav) else {
             differing_routes += 1;
             continue;
         };
+        identical_trajectories += usize::from(a.trajectory == b.trajectory);
         let same = a.waypoints.len() == b.waypoints.len()
             && a.waypoints.iter().zip(&b.waypoints).all(|(p, q)| p.position.dist(q.position) <= 1e-9);
         if !same {
@@ -327,6 +343,7 @@ pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchR
         scratch,
         differing_routes,
         tied_routes,
+        identical_trajectories,
         stats: live_d.stats,
     })
 }

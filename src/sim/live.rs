@@ -119,6 +119,9 @@ pub struct LiveGraph {
     no_fly_index: crate::airspace::KeptNoFlyIndex<u32>,
     /// Reference distances, one per target position.
     refs: Vec<Reference>,
+    /// The UAVs' corridor legs, shared with the planner of the same simulation
+    /// ([`crate::decide::RouteMemos`]).
+    pub route_memos: Option<std::sync::Arc<crate::decide::RouteMemos>>,
 }
 
 /// A consistent potential toward one target, valid for the state at update count `stamp`: at
@@ -208,6 +211,7 @@ impl LiveGraph {
             stamp: 0,
             no_fly_index: Default::default(),
             refs: Vec::new(),
+            route_memos: None,
         };
         for e in 0..n_e {
             let n = g.edge_node[e];
@@ -520,7 +524,8 @@ impl LiveGraph {
         // Trajectories first (the decision), then their report figures (quality, keep-out).
         let clock = Instant::now();
         let no_fly_index = self.no_fly_index.get(self.stamp, tri, &self.tri_no_fly, &scenario.region);
-        let no_fly_index = &*no_fly_index;
+        let no_fly_index = &no_fly_index;
+        let memos = self.route_memos.as_deref();
         let no_fly = &self.tri_no_fly;
         let mut planned: Vec<Option<(Route, f64)>> = agents
             .par_iter()
@@ -528,7 +533,7 @@ impl LiveGraph {
             .zip(found.par_iter())
             .map(|((agent, st), f)| {
                 let (col, mids, w, _) = f.as_ref()?;
-                Some((build_route(tri, no_fly, no_fly_index, scenario, agent, targets[*col], mids, st, &goals[*col], false), *w))
+                Some((build_route(tri, no_fly, no_fly_index, memos, scenario, agent, targets[*col], mids, st, &goals[*col], false), *w))
             })
             .collect();
         let trajectories_s = clock.elapsed().as_secs_f64();

@@ -601,6 +601,7 @@ impl Sim {
         let live = opts.incremental.then(|| {
             let mut live = live::LiveGraph::from_graph(&planner.triangulation, planner.params, &decision.paths.graph);
             live.measure = opts.record;
+            live.route_memos = planner.route_memos.clone();
             let goals: Vec<crate::geom::Vec2> = s.targets.iter().map(|t| t.position).collect();
             live.prepare(&planner.triangulation, &goals);
             live

@@ -396,8 +396,10 @@ struct Builder<'a> {
     target: Vec2,
     r_min: f64,
     airspace: &'a dyn Airspace,
-    /// The legs evaluated so far ([`memo`]).
-    memo: std::cell::RefCell<memo::Memo>,
+    /// The legs evaluated so far, or kept from earlier constructions ([`memo`]).
+    memo: std::cell::RefCell<&'a mut LegMemo>,
+    /// The portals' windows, in order (the memo's keys).
+    windows: Vec<[Vec2; 2]>,
 }
 
 impl Builder<'_> {
@@ -409,14 +411,23 @@ impl Builder<'_> {
     /// The leg from `a` to `b`, if it crosses the windows of portals `skipped` (in order); with
     /// `crossings`, the arc lengths of those crossings along the leg are written there.
     fn leg(&self, a: Pose, b: End, skipped: std::ops::Range<usize>, crossings: Option<&mut Vec<f64>>) -> Option<Leg> {
-        self.leg_within(a, b, skipped, crossings, Cost::ZERO, Cost::INF)
+        let (cost, seg) = self.lookup(a, b, skipped, crossings, Cost::ZERO, Cost::INF, true)?;
+        Some(Leg { seg: seg?, cost })
     }
 
-    /// [`Builder::leg`], `None` also when `base` plus the leg cannot be less than `bound`: decided
-    /// on the length alone before the costlier crossing and keep-out tests (keep-out only adds),
-    /// and during the keep-out test as soon as the keep-out alone decides it (in dense fields
-    /// most candidate legs cross no-fly triangles, and their exact lengths inside cost most).
-    fn leg_within(
+    /// The cost of [`Builder::leg`], `None` also when `base` plus the leg cannot be less than
+    /// `bound`: decided on the length alone before the costlier crossing and keep-out tests
+    /// (keep-out only adds), and during the keep-out test as soon as the keep-out alone decides
+    /// it (in dense fields most candidate legs cross no-fly triangles, and their exact lengths
+    /// inside cost most).
+    fn leg_within(&self, a: Pose, b: End, skipped: std::ops::Range<usize>, base: Cost, bound: Cost) -> Option<Cost> {
+        self.lookup(a, b, skipped, None, base, bound, false).map(|(c, _)| c)
+    }
+
+    /// [`Builder::leg_within`] with the crossings, and the segment if `want_seg`: from the memo,
+    /// evaluated (and kept) if it is not there.
+    #[allow(clippy::too_many_arguments)]
+    fn lookup(
         &self,
         a: Pose,
         b: End,
@@ -424,25 +435,54 @@ impl Builder<'_> {
         crossings: Option<&mut Vec<f64>>,
         base: Cost,
         bound: Cost,
-    ) -> Option<Leg> {
-        let key = memo::key(a, b, &skipped);
-        let mut memo = self.memo.borrow_mut();
-        let memo = &mut *memo;
-        let entry = match memo.entries.get(&key) {
-            Some(e) => *e,
-            None => {
-                LEGS_EVALUATED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let seg = match b {
-                    End::Pose(p) => dubins_shortest(a, p, self.r_min),
-                    End::Target => dubins_to_point(a, self.target, self.r_min),
-                };
-                let e = memo::Entry { seg, tested: None };
-                memo.entries.insert(key, e);
-                e
+        want_seg: bool,
+    ) -> Option<(Cost, Option<Segment>)> {
+        use std::collections::hash_map::Entry as Slot;
+        let windows = &self.windows[skipped.clone()];
+        let (hash, key) = memo::key(a, b, self.target, self.r_min, windows);
+        let mut guard = self.memo.borrow_mut();
+        let LegMemo { entries, crossings: pool, windows: window_pool, generation, hits } = &mut **guard;
+        let evaluate = |window_pool: &Vec<[Vec2; 2]>| {
+            LEGS_EVALUATED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let seg = match b {
+                End::Pose(p) => dubins_shortest(a, p, self.r_min),
+                End::Target => dubins_to_point(a, self.target, self.r_min),
+            };
+            let bbox = seg.pieces().iter().map(piece_box).fold(
+                [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY],
+                |m, b| [m[0].min(b[0]), m[1].min(b[1]), m[2].max(b[2]), m[3].max(b[3])],
+            );
+            memo::Entry {
+                key,
+                length: seg.length(),
+                seg,
+                tested: None,
+                bbox,
+                windows_at: window_pool.len() as u32,
+                windows_n: windows.len() as u32,
+                used: *generation,
             }
         };
-        let seg = entry.seg;
-        if !(Cost { keep_out: base.keep_out, length: base.length + seg.length() }).less(bound) {
+        let mut collided;
+        let entry: &mut memo::Entry = match entries.entry(hash) {
+            Slot::Occupied(o) if memo::same_leg(window_pool, o.get(), &key, windows) => {
+                *hits += 1;
+                let e = o.into_mut();
+                e.used = *generation;
+                e
+            }
+            // A hash collision (another leg, same hash): evaluated, not kept.
+            Slot::Occupied(_) => {
+                collided = evaluate(window_pool);
+                &mut collided
+            }
+            Slot::Vacant(v) => {
+                let e = evaluate(window_pool);
+                window_pool.extend_from_slice(windows);
+                v.insert(e)
+            }
+        };
+        if !(Cost { keep_out: base.keep_out, length: base.length + entry.length }).less(bound) {
             return None;
         }
         // Past this keep-out (the leg's own), `base` plus the leg cannot be less than `bound`
@@ -456,10 +496,8 @@ impl Builder<'_> {
             // Known in full, or known to pass this limit.
             Some(t) if t.is_none_or(|(c, _, _, complete)| complete || c.keep_out > limit) => t,
             _ => {
-                let t = self.test(&seg, skipped, &mut memo.crossings, limit);
-                if let Some(e) = memo.entries.get_mut(&key) {
-                    e.tested = Some(t);
-                }
+                let t = self.test(&entry.seg, skipped, pool, limit);
+                entry.tested = Some(t);
                 t
             }
         };
@@ -469,9 +507,9 @@ impl Builder<'_> {
         }
         if let Some(o) = crossings {
             o.clear();
-            o.extend_from_slice(&memo.crossings[at..at + n]);
+            o.extend_from_slice(&pool[at..at + n]);
         }
-        Some(Leg { seg, cost })
+        Some((cost, want_seg.then_some(entry.seg)))
     }
 
     /// The crossing and keep-out tests of a leg's segment: `None` if it misses a window of
@@ -628,7 +666,9 @@ impl Nominal {
 pub fn fillet_chain(start: Pose, portals: &[Portal], target: Vec2, r_min: f64) -> Option<Trajectory> {
     let pulled = pull(start.position, portals, target);
     let nominal = Nominal::new(&pulled, portals);
-    let b = Builder { start, portals, target, r_min, airspace: &OpenAirspace, memo: Default::default() };
+    let mut memo = LegMemo::default();
+    let windows = portals.iter().map(|p| p.window).collect();
+    let b = Builder { start, portals, target, r_min, airspace: &OpenAirspace, memo: std::cell::RefCell::new(&mut memo), windows };
     let mut t = Trajectory::empty(start);
     let mut a = start;
     let mut lo = 0;
@@ -651,8 +691,31 @@ pub fn fillet_chain(start: Pose, portals: &[Portal], target: Vec2, r_min: f64) -
 /// `target`, never turning tighter than `r_min` (m), keeping out of what `airspace` forbids
 /// wherever it can (see the module docs).
 pub fn corridor_route(start: Pose, portals: &[Portal], target: Vec2, r_min: f64, airspace: &dyn Airspace) -> CorridorRoute {
+    build(start, portals, target, r_min, airspace, &mut LegMemo::default())
+}
+
+/// [`corridor_route`] with the legs of `memo`, kept from earlier constructions for the same UAV:
+/// the same route, bit for bit, computing only the legs the memo does not hold (see [`memo`]).
+/// The caller keeps `memo` valid for `airspace` ([`LegMemo::invalidate`]); afterwards it holds
+/// the legs this construction asked for.
+pub fn corridor_route_with(
+    start: Pose,
+    portals: &[Portal],
+    target: Vec2,
+    r_min: f64,
+    airspace: &dyn Airspace,
+    memo: &mut LegMemo,
+) -> CorridorRoute {
+    memo.begin();
+    let route = build(start, portals, target, r_min, airspace, memo);
+    memo.retain_last();
+    route
+}
+
+fn build(start: Pose, portals: &[Portal], target: Vec2, r_min: f64, airspace: &dyn Airspace, memo: &mut LegMemo) -> CorridorRoute {
     let pulled = pull(start.position, portals, target);
-    let b = Builder { start, portals, target, r_min, airspace, memo: Default::default() };
+    let windows = portals.iter().map(|p| p.window).collect();
+    let b = Builder { start, portals, target, r_min, airspace, memo: std::cell::RefCell::new(memo), windows };
     let k = portals.len();
     if k == 0 && start.position == target {
         return CorridorRoute { trajectory: Trajectory::empty(start), waypoints: Vec::new(), pulled_length: 0.0, repaired_stages: 0 };
@@ -774,10 +837,10 @@ pub fn corridor_route(start: Pose, portals: &[Portal], target: Vec2, r_min: f64,
                     if !(Cost { keep_out: c0.keep_out, length: bound }).less(best[to][bj].0) {
                         continue;
                     }
-                    let Some(leg) = b.leg_within(from_poses[a], bend, range.clone(), None, c0, best[to][bj].0) else {
+                    let Some(leg_cost) = b.leg_within(from_poses[a], bend, range.clone(), c0, best[to][bj].0) else {
                         continue;
                     };
-                    let c = c0.add(leg.cost);
+                    let c = c0.add(leg_cost);
                     if c.less(best[to][bj].0) {
                         best[to][bj] = (c, from, a);
                     }
@@ -845,7 +908,7 @@ pub fn corridor_route(start: Pose, portals: &[Portal], target: Vec2, r_min: f64,
             Some(p) => (End::Pose(pin_pose(p)), p.0),
             None => (End::Target, k),
         };
-        b.leg_within(a, bend, lo..hi, None, base, bound).map(|l| l.cost)
+        b.leg_within(a, bend, lo..hi, base, bound)
     };
     let mut legs: Vec<Option<Cost>> = (0..=pins.len()).map(|i| leg_cost(&pins, i, Cost::ZERO, Cost::INF)).collect();
     let mut step = REFINE_STEP;
@@ -971,5 +1034,6 @@ fn sub_segment(seg: &Segment, from: Pose, s0: f64, s1: f64) -> Segment {
 }
 
 mod memo;
+pub use memo::LegMemo;
 #[cfg(test)]
 mod tests;

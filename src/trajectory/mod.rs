@@ -57,7 +57,7 @@ mod piece;
 
 pub use construct::{Eq78Failure, eq6, eq78, eq9, segment_to_point, segment_to_pose};
 pub use dubins::{dubins_path, dubins_shortest, dubins_to_point, dubins_to_point_word};
-pub use corridor::{Airspace, CorridorRoute, Portal, corridor_route, pull};
+pub use corridor::{Airspace, CorridorRoute, LegMemo, Portal, corridor_route, corridor_route_with, pull};
 pub use piece::{Piece, PieceKind};
 
 use crate::geom::{Pose, Vec2, wrap_angle};

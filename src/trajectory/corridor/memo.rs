@@ -1,60 +1,164 @@
-//! Memo of the legs one corridor construction has evaluated.
+//! Memo of the legs corridor constructions have evaluated, within one construction and, kept by
+//! the caller, from one decision to the next.
 //!
 //! The construction asks for the same leg several times: the nominal chain's legs are checked
 //! for quality, are candidates of the repair programme, seed the refinement, and are cut into
-//! the trajectory at assembly; the refinement's accepted legs are cut again at assembly. A leg is
-//! a pure function of its ends, the windows it skips and the builder's fixed inputs (`r_min`, the
-//! portals, the airspace), so the memo keys it on the exact bits of its ends and the skipped
-//! range and returns what the first evaluation found: the answers, and so the trajectory, are
-//! the same as without it, bit for bit.
+//! the trajectory at assembly. A UAV replanned after a pop-up asks again for most of the legs of
+//! its previous construction: its path beyond the first corners is usually the same corridor.
+//!
+//! A leg is a pure function of its ends (a pose, and a pose or the target), `r_min`, the windows
+//! it skips and the airspace. The memo keys it on the exact bits of the first three and a hash
+//! of the windows, and stores the windows to compare on every hit (a hash collision is a miss,
+//! never a wrong leg). Its Dubins segment and window crossings do not depend on the airspace;
+//! its keep-out length does, and [`LegMemo::invalidate`] forgets it for every leg whose box meets
+//! a triangle whose keep-out status changed. The keep-out length of a leg is a sum over the
+//! triangles it meets in an order that does not depend on the rest of the airspace
+//! ([`crate::airspace::NoFlyIndex`]), so a leg meeting no changed triangle has the same keep-out
+//! length to the last bit. The memo therefore answers exactly what evaluating the leg would, and
+//! a construction with a kept memo is the construction without it, bit for bit.
 
 use super::{Cost, End};
-use crate::geom::Pose;
+use crate::geom::{Pose, Vec2};
 use crate::trajectory::Segment;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
-use std::ops::Range;
 
-/// A leg's identity: its start pose, its end (pose or target) and the skipped windows, as bits.
+/// A leg's identity: its start pose, its end (pose or target), `r_min` and a hash of the skipped
+/// windows, as bits.
 pub(super) type Key = [u64; 8];
 
-/// The key of the leg from `a` to `b` skipping `skipped`.
-pub(super) fn key(a: Pose, b: End, skipped: &Range<usize>) -> Key {
+/// The key of the leg from `a` to `b` (the target `target` for [`End::Target`]) at `r_min`
+/// skipping `windows`.
+pub(super) fn key(a: Pose, b: End, target: Vec2, r_min: f64, windows: &[[Vec2; 2]]) -> (u64, Key) {
     let (tag, b) = match b {
         End::Pose(p) => (0, [p.position.x.to_bits(), p.position.y.to_bits(), p.heading.to_bits()]),
-        End::Target => (1, [0; 3]),
+        End::Target => (1, [target.x.to_bits(), target.y.to_bits(), 0]),
     };
-    [
-        a.position.x.to_bits(),
-        a.position.y.to_bits(),
-        a.heading.to_bits(),
-        tag,
-        b[0],
-        b[1],
-        b[2],
-        ((skipped.start as u64) << 32) ^ skipped.end as u64,
-    ]
+    let mut h = KeyHasher(0x243f_6a88_85a3_08d3 ^ r_min.to_bits());
+    for w in windows {
+        for p in w {
+            h.write_u64(p.x.to_bits());
+            h.write_u64(p.y.to_bits());
+        }
+    }
+    h.write_u64(windows.len() as u64);
+    let key = [a.position.x.to_bits(), a.position.y.to_bits(), a.heading.to_bits(), tag ^ (r_min.to_bits() << 1), b[0], b[1], b[2], h.finish()];
+    let mut f = KeyHasher(0);
+    for w in key {
+        f.write_u64(w);
+    }
+    (f.finish(), key)
 }
 
-/// What is known of a leg: its Dubins segment, and once its crossing and keep-out tests ran,
-/// their outcome (`None` if it misses a skipped window; else its cost, where its crossings are
-/// stored in [`Memo::crossings`], and whether the keep-out length is complete or only a lower
-/// bound past the limit the test was given).
+/// What is known of a leg: its Dubins segment and box, the run of `windows` it skips, and once
+/// its crossing and keep-out tests ran, their outcome (`None` if it misses a skipped window;
+/// else its cost, where its crossings are stored in [`LegMemo::crossings`], and whether the
+/// keep-out length is complete or only a lower bound past the limit the test was given).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Entry {
+    /// The full key (the map is keyed by its hash).
+    pub key: Key,
     pub seg: Segment,
+    /// The segment's length (m).
+    pub length: f64,
     pub tested: Option<Option<(Cost, usize, usize, bool)>>,
+    /// Box `[x0, y0, x1, y1]` of the segment's pieces (m).
+    pub bbox: [f64; 4],
+    /// Its skipped windows: `windows[at..at + n]`.
+    pub windows_at: u32,
+    pub windows_n: u32,
+    /// The construction that last asked for it ([`LegMemo::generation`]).
+    pub used: u32,
 }
 
-/// The memo of one construction.
-#[derive(Default)]
-pub(super) struct Memo {
-    pub entries: HashMap<Key, Entry, BuildHasherDefault<KeyHasher>>,
+/// Legs evaluated by corridor constructions: one construction's, or kept by a caller from one
+/// decision to the next for one UAV (see the module docs). Answers are exact either way.
+#[derive(Clone, Debug, Default)]
+pub struct LegMemo {
+    /// Keyed by the hash of the [`Key`] (hashed once more by the identity hasher).
+    pub(super) entries: HashMap<u64, Entry, BuildHasherDefault<IdentityHasher>>,
     /// Crossing arc lengths of the tested legs, each leg's run contiguous.
-    pub crossings: Vec<f64>,
+    pub(super) crossings: Vec<f64>,
+    /// Skipped windows of the entries, each entry's run contiguous.
+    pub(super) windows: Vec<[Vec2; 2]>,
+    /// The current construction's number.
+    pub(super) generation: u32,
+    /// Legs found here (not evaluated) since the memo was made: a diagnostic.
+    pub(super) hits: u64,
 }
 
-/// A multiply-rotate hasher for [`Key`]s (the keys are floating-point bits, not attacker input).
+/// Whether entry `e` (its run in `pool`) is the leg of `key` skipping exactly `windows`.
+pub(super) fn same_leg(pool: &[[Vec2; 2]], e: &Entry, key: &Key, windows: &[[Vec2; 2]]) -> bool {
+    if e.key != *key {
+        return false;
+    }
+    let stored = &pool[e.windows_at as usize..(e.windows_at + e.windows_n) as usize];
+    stored.len() == windows.len()
+        && stored.iter().zip(windows).all(|(s, w)| {
+            (0..2).all(|k| s[k].x.to_bits() == w[k].x.to_bits() && s[k].y.to_bits() == w[k].y.to_bits())
+        })
+}
+
+impl LegMemo {
+
+    /// Legs answered from the memo instead of evaluated, over its lifetime.
+    pub fn hits(&self) -> u64 {
+        self.hits
+    }
+
+    /// Number of legs held.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// Whether no leg is held.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Starts a construction: legs asked for from now on are marked as this construction's.
+    pub(super) fn begin(&mut self) {
+        self.generation = self.generation.wrapping_add(1);
+    }
+
+    /// Keeps only the legs the last construction asked for (a kept memo holds one route's
+    /// worth), compacting the crossing and window runs.
+    pub fn retain_last(&mut self) {
+        let generation = self.generation;
+        let (old_c, old_w) = (std::mem::take(&mut self.crossings), std::mem::take(&mut self.windows));
+        self.entries.retain(|_, e| e.used == generation);
+        for e in self.entries.values_mut() {
+            let (a, n) = (e.windows_at as usize, e.windows_n as usize);
+            e.windows_at = self.windows.len() as u32;
+            self.windows.extend_from_slice(&old_w[a..a + n]);
+            if let Some(Some((cost, at, n, complete))) = e.tested {
+                let moved = self.crossings.len();
+                self.crossings.extend_from_slice(&old_c[at..at + n]);
+                e.tested = Some(Some((cost, moved, n, complete)));
+            }
+        }
+    }
+
+    /// Forgets the tests (window crossings and keep-out length) of every leg whose box meets one
+    /// of `changed` (boxes `[x0, y0, x1, y1]` of triangles whose keep-out status changed), and
+    /// every keep-out length known only as a lower bound (which depends on the order the
+    /// triangles were visited in). The Dubins segments stay: they depend on the ends only.
+    pub fn invalidate(&mut self, changed: &[[f64; 4]]) {
+        for e in self.entries.values_mut() {
+            let partial = matches!(e.tested, Some(Some((_, _, _, false))));
+            if partial || changed.iter().any(|c| boxes_meet(c, &e.bbox)) {
+                e.tested = None;
+            }
+        }
+    }
+}
+
+fn boxes_meet(a: &[f64; 4], b: &[f64; 4]) -> bool {
+    a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
+}
+
+/// A multiply-rotate hasher for [`Key`]s (the keys are floating-point bits, not attacker input;
+/// a collision costs a miss, never a wrong answer).
 #[derive(Default)]
 pub(super) struct KeyHasher(u64);
 
@@ -74,5 +178,23 @@ impl Hasher for KeyHasher {
     }
     fn write_usize(&mut self, x: usize) {
         self.write_u64(x as u64);
+    }
+}
+
+/// The hasher of [`LegMemo::entries`]: their keys are hashes already.
+#[derive(Default)]
+pub(super) struct IdentityHasher(u64);
+
+impl Hasher for IdentityHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = self.0.rotate_left(8) ^ u64::from(b);
+        }
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = x;
     }
 }
