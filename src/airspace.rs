@@ -13,7 +13,7 @@
 
 use crate::geom::Vec2;
 use crate::scenario::Region;
-use crate::trajectory::corridor::{RectAirspace, piece_box};
+use crate::trajectory::corridor::{PARTIAL_DEFLATION, RectAirspace, piece_box};
 use crate::trajectory::{Airspace, Piece};
 use crate::triangulation::Triangulation;
 
@@ -269,12 +269,13 @@ impl NoFlyIndex {
 
     /// [`NoFlyIndex::no_fly_length`] with the piece's box `b` ([`piece_box`]).
     pub fn no_fly_length_boxed(&self, piece: &Piece, b: &[f64; 4], allowed: &[usize]) -> f64 {
-        self.no_fly_length_until(piece, b, allowed, f64::INFINITY).0
+        self.no_fly_length_until(piece, b, allowed, 0.0, f64::INFINITY).0
     }
 
-    /// [`NoFlyIndex::no_fly_length_boxed`], stopping as soon as the sum passes `limit`:
-    /// `(length, true)`, or `(partial, false)` with `limit < partial <=` the full length.
-    pub fn no_fly_length_until(&self, piece: &Piece, b: &[f64; 4], allowed: &[usize], limit: f64) -> (f64, bool) {
+    /// [`NoFlyIndex::no_fly_length_boxed`], stopping as soon as `base` plus the running sum
+    /// `s` passes `limit` deflated ([`PARTIAL_DEFLATION`]: `(base + s) · PARTIAL_DEFLATION >
+    /// limit`): `(length, true)`, or `(s, false)`.
+    pub fn no_fly_length_until(&self, piece: &Piece, b: &[f64; 4], allowed: &[usize], base: f64, limit: f64) -> (f64, bool) {
         if self.triangles.is_empty() || piece.length == 0.0 {
             return (0.0, true);
         }
@@ -312,7 +313,7 @@ impl NoFlyIndex {
                         continue;
                     }
                     total += inside;
-                    if total > limit {
+                    if (base + total) * PARTIAL_DEFLATION > limit {
                         return (total, false);
                     }
                     if n < terms.len() {
@@ -444,9 +445,10 @@ impl Airspace for RouteAirspace<'_> {
         let mut total = 0.0;
         for (p, b) in pieces.iter().zip(boxes) {
             let outside = self.index.region.outside_length_boxed(p, b);
-            let (no_fly, whole) = self.index.no_fly_length_until(p, b, self.allowed, limit - total - outside);
+            // The index stops once the running total would pass the limit (deflated).
+            let (no_fly, whole) = self.index.no_fly_length_until(p, b, self.allowed, total + outside, limit);
             total += outside + no_fly;
-            if !whole || total > limit {
+            if !whole || total * PARTIAL_DEFLATION > limit {
                 return (total, false);
             }
         }

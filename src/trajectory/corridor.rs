@@ -241,7 +241,8 @@ pub trait Airspace: Sync {
 
     /// [`Airspace::keep_out_length_boxed`], which may stop once the length passes `limit`:
     /// `(length, true)` with the same bits as `keep_out_length_boxed`, or `(partial, false)` with
-    /// `limit < partial <= ` the full length.
+    /// `limit < partial · PARTIAL_DEFLATION` and `partial` a running sum of the full length's
+    /// terms (so at most the full length, up to the rounding of its order).
     fn keep_out_length_until(&self, pieces: &[Piece], boxes: &[[f64; 4]], limit: f64) -> (f64, bool) {
         let _ = limit;
         (self.keep_out_length_boxed(pieces, boxes), true)
@@ -316,6 +317,13 @@ pub const CORNER_INSET: f64 = 0.5;
 pub const WINDOW_TOLERANCE: f64 = 1e-9;
 /// Keep-out lengths below this (m) count as zero when costs are compared.
 pub const KEEP_OUT_EPS: f64 = 1e-9;
+/// A keep-out test stops early only once its running sum `s` has `s · PARTIAL_DEFLATION >
+/// limit`: the running sum of non-negative terms in one order then bounds the same terms summed
+/// in any order from above the limit (`1 - 1e-9` covers the rounding of sums of millions of
+/// terms, `n u` relative), so whether a leg passes its limit does not depend on the order an
+/// index yields the triangles in, and a stopped test may be reused under any lower limit it
+/// still decides ([`LegMemo`]).
+pub const PARTIAL_DEFLATION: f64 = 1.0 - 1e-9;
 /// Most stages one leg of the repair programme may skip (their windows then crossed by the leg).
 pub const MAX_SKIP: usize = 3;
 /// A nominal leg longer than its chord by more than this fraction plus [`EXCESS_ABS`] `· r_min`
@@ -399,7 +407,9 @@ struct Builder<'a> {
     /// The legs evaluated so far, or kept from earlier constructions ([`memo`]).
     memo: std::cell::RefCell<&'a mut LegMemo>,
     /// The portals' windows, in order (the memo's keys).
-    windows: Vec<[Vec2; 2]>,
+    windows: &'a [[Vec2; 2]],
+    /// Hashes of the runs of `windows`, each in O(1).
+    window_hashes: memo::WindowHashes,
 }
 
 impl Builder<'_> {
@@ -439,10 +449,11 @@ impl Builder<'_> {
     ) -> Option<(Cost, Option<Segment>)> {
         use std::collections::hash_map::Entry as Slot;
         let windows = &self.windows[skipped.clone()];
-        let (hash, key) = memo::key(a, b, self.target, self.r_min, windows);
+        let (hash, key) = memo::key(a, b, self.target, self.r_min, self.window_hashes.run(skipped.clone()));
         let mut guard = self.memo.borrow_mut();
-        let LegMemo { entries, crossings: pool, windows: window_pool, generation, hits } = &mut **guard;
-        let evaluate = |window_pool: &Vec<[Vec2; 2]>| {
+        let LegMemo { entries, crossings: pool, windows: kept_windows, generation, hits } = &mut **guard;
+        let generation = *generation;
+        let evaluate = || {
             LEGS_EVALUATED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             let seg = match b {
                 End::Pose(p) => dubins_shortest(a, p, self.r_min),
@@ -458,29 +469,27 @@ impl Builder<'_> {
                 seg,
                 tested: None,
                 bbox,
-                windows_at: window_pool.len() as u32,
+                windows_at: skipped.start as u32,
                 windows_n: windows.len() as u32,
-                used: *generation,
+                used: generation,
             }
         };
         let mut collided;
         let entry: &mut memo::Entry = match entries.entry(hash) {
-            Slot::Occupied(o) if memo::same_leg(window_pool, o.get(), &key, windows) => {
+            Slot::Occupied(o) if memo::same_leg(kept_windows, self.windows, generation, o.get(), &key, skipped.clone()) => {
                 *hits += 1;
                 let e = o.into_mut();
-                e.used = *generation;
+                // Its windows are now this construction's run (what `retain_last` keeps).
+                e.used = generation;
+                e.windows_at = skipped.start as u32;
                 e
             }
             // A hash collision (another leg, same hash): evaluated, not kept.
             Slot::Occupied(_) => {
-                collided = evaluate(window_pool);
+                collided = evaluate();
                 &mut collided
             }
-            Slot::Vacant(v) => {
-                let e = evaluate(window_pool);
-                window_pool.extend_from_slice(windows);
-                v.insert(e)
-            }
+            Slot::Vacant(v) => v.insert(evaluate()),
         };
         if !(Cost { keep_out: base.keep_out, length: base.length + entry.length }).less(bound) {
             return None;
@@ -493,8 +502,10 @@ impl Builder<'_> {
             f64::INFINITY
         };
         let tested = match entry.tested {
-            // Known in full, or known to pass this limit.
-            Some(t) if t.is_none_or(|(c, _, _, complete)| complete || c.keep_out > limit) => t,
+            // Known in full, or known to pass this limit in any order of summation (a partial
+            // keep-out length is a running sum in the order of one index: deflated, it bounds
+            // the sum in every order, so this rejection is what a test now would give).
+            Some(t) if t.is_none_or(|(c, _, _, complete)| complete || c.keep_out * PARTIAL_DEFLATION > limit) => t,
             _ => {
                 let t = self.test(&entry.seg, skipped, pool, limit);
                 entry.tested = Some(t);
@@ -667,8 +678,9 @@ pub fn fillet_chain(start: Pose, portals: &[Portal], target: Vec2, r_min: f64) -
     let pulled = pull(start.position, portals, target);
     let nominal = Nominal::new(&pulled, portals);
     let mut memo = LegMemo::default();
-    let windows = portals.iter().map(|p| p.window).collect();
-    let b = Builder { start, portals, target, r_min, airspace: &OpenAirspace, memo: std::cell::RefCell::new(&mut memo), windows };
+    let windows: Vec<[Vec2; 2]> = portals.iter().map(|p| p.window).collect();
+    let window_hashes = memo::WindowHashes::new(&windows);
+    let b = Builder { start, portals, target, r_min, airspace: &OpenAirspace, memo: std::cell::RefCell::new(&mut memo), windows: &windows, window_hashes };
     let mut t = Trajectory::empty(start);
     let mut a = start;
     let mut lo = 0;
@@ -691,7 +703,8 @@ pub fn fillet_chain(start: Pose, portals: &[Portal], target: Vec2, r_min: f64) -
 /// `target`, never turning tighter than `r_min` (m), keeping out of what `airspace` forbids
 /// wherever it can (see the module docs).
 pub fn corridor_route(start: Pose, portals: &[Portal], target: Vec2, r_min: f64, airspace: &dyn Airspace) -> CorridorRoute {
-    build(start, portals, target, r_min, airspace, &mut LegMemo::default())
+    let windows: Vec<[Vec2; 2]> = portals.iter().map(|p| p.window).collect();
+    build(start, portals, target, r_min, airspace, &mut LegMemo::default(), &windows)
 }
 
 /// [`corridor_route`] with the legs of `memo`, kept from earlier constructions for the same UAV:
@@ -706,16 +719,26 @@ pub fn corridor_route_with(
     airspace: &dyn Airspace,
     memo: &mut LegMemo,
 ) -> CorridorRoute {
+    let windows: Vec<[Vec2; 2]> = portals.iter().map(|p| p.window).collect();
     memo.begin();
-    let route = build(start, portals, target, r_min, airspace, memo);
-    memo.retain_last();
+    let route = build(start, portals, target, r_min, airspace, memo, &windows);
+    memo.retain_last(windows);
     route
 }
 
-fn build(start: Pose, portals: &[Portal], target: Vec2, r_min: f64, airspace: &dyn Airspace, memo: &mut LegMemo) -> CorridorRoute {
+/// The construction; `windows` are those of `portals`, in order.
+fn build(
+    start: Pose,
+    portals: &[Portal],
+    target: Vec2,
+    r_min: f64,
+    airspace: &dyn Airspace,
+    memo: &mut LegMemo,
+    windows: &[[Vec2; 2]],
+) -> CorridorRoute {
     let pulled = pull(start.position, portals, target);
-    let windows = portals.iter().map(|p| p.window).collect();
-    let b = Builder { start, portals, target, r_min, airspace, memo: std::cell::RefCell::new(memo), windows };
+    let window_hashes = memo::WindowHashes::new(windows);
+    let b = Builder { start, portals, target, r_min, airspace, memo: std::cell::RefCell::new(memo), windows, window_hashes };
     let k = portals.len();
     if k == 0 && start.position == target {
         return CorridorRoute { trajectory: Trajectory::empty(start), waypoints: Vec::new(), pulled_length: 0.0, repaired_stages: 0 };

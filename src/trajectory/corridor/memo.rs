@@ -23,26 +23,18 @@ use crate::trajectory::Segment;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
-/// A leg's identity: its start pose, its end (pose or target), `r_min` and a hash of the skipped
-/// windows, as bits.
+/// A leg's identity: its start pose, its end (pose or target), `r_min` and the hash of the skipped
+/// windows ([`WindowHashes::run`]), as bits.
 pub(super) type Key = [u64; 8];
 
 /// The key of the leg from `a` to `b` (the target `target` for [`End::Target`]) at `r_min`
-/// skipping `windows`.
-pub(super) fn key(a: Pose, b: End, target: Vec2, r_min: f64, windows: &[[Vec2; 2]]) -> (u64, Key) {
+/// skipping windows whose run hashes to `windows`, and the key's hash.
+pub(super) fn key(a: Pose, b: End, target: Vec2, r_min: f64, windows: u64) -> (u64, Key) {
     let (tag, b) = match b {
         End::Pose(p) => (0, [p.position.x.to_bits(), p.position.y.to_bits(), p.heading.to_bits()]),
         End::Target => (1, [target.x.to_bits(), target.y.to_bits(), 0]),
     };
-    let mut h = KeyHasher(0x243f_6a88_85a3_08d3 ^ r_min.to_bits());
-    for w in windows {
-        for p in w {
-            h.write_u64(p.x.to_bits());
-            h.write_u64(p.y.to_bits());
-        }
-    }
-    h.write_u64(windows.len() as u64);
-    let key = [a.position.x.to_bits(), a.position.y.to_bits(), a.heading.to_bits(), tag ^ (r_min.to_bits() << 1), b[0], b[1], b[2], h.finish()];
+    let key = [a.position.x.to_bits(), a.position.y.to_bits(), a.heading.to_bits(), tag ^ (r_min.to_bits() << 1), b[0], b[1], b[2], windows];
     let mut f = KeyHasher(0);
     for w in key {
         f.write_u64(w);
@@ -50,7 +42,53 @@ pub(super) fn key(a: Pose, b: End, target: Vec2, r_min: f64, windows: &[[Vec2; 2
     (f.finish(), key)
 }
 
-/// What is known of a leg: its Dubins segment and box, the run of `windows` it skips, and once
+/// Hashes of the runs of a construction's windows, each in O(1) (a leg may skip hundreds of
+/// windows, and is looked up several times): a polynomial hash modulo 2^64 of the windows'
+/// own hashes, from prefix sums. The hash of a run depends on its windows only, not on where
+/// it lies in the list, so runs of two constructions compare. Not collision-free, and not
+/// relied on: a hit compares the windows themselves ([`same_leg`]).
+pub(super) struct WindowHashes {
+    /// `prefix[i]`: the hash of `windows[..i]`.
+    prefix: Vec<u64>,
+    /// `pow[n] = BASE^n`.
+    pow: Vec<u64>,
+}
+
+/// The polynomial's base (odd, so its powers never vanish modulo 2^64).
+const BASE: u64 = 0x9e37_79b9_7f4a_7c15;
+
+impl WindowHashes {
+    pub(super) fn new(windows: &[[Vec2; 2]]) -> WindowHashes {
+        let mut prefix = Vec::with_capacity(windows.len() + 1);
+        let mut pow = Vec::with_capacity(windows.len() + 1);
+        let (mut h, mut p) = (0u64, 1u64);
+        prefix.push(h);
+        pow.push(p);
+        for w in windows {
+            let mut f = KeyHasher(0x243f_6a88_85a3_08d3);
+            for q in w {
+                f.write_u64(q.x.to_bits());
+                f.write_u64(q.y.to_bits());
+            }
+            h = h.wrapping_mul(BASE).wrapping_add(f.finish());
+            p = p.wrapping_mul(BASE);
+            prefix.push(h);
+            pow.push(p);
+        }
+        WindowHashes { prefix, pow }
+    }
+
+    /// The hash of `windows[run]`, its length mixed in.
+    pub(super) fn run(&self, run: std::ops::Range<usize>) -> u64 {
+        let n = run.end - run.start;
+        let h = self.prefix[run.end].wrapping_sub(self.prefix[run.start].wrapping_mul(self.pow[n]));
+        let mut f = KeyHasher(h);
+        f.write_u64(n as u64);
+        f.finish()
+    }
+}
+
+/// What is known of a leg: its Dubins segment and box, where the windows it skips are, and once
 /// its crossing and keep-out tests ran, their outcome (`None` if it misses a skipped window;
 /// else its cost, where its crossings are stored in [`LegMemo::crossings`], and whether the
 /// keep-out length is complete or only a lower bound past the limit the test was given).
@@ -64,7 +102,8 @@ pub(super) struct Entry {
     pub tested: Option<Option<(Cost, usize, usize, bool)>>,
     /// Box `[x0, y0, x1, y1]` of the segment's pieces (m).
     pub bbox: [f64; 4],
-    /// Its skipped windows: `windows[at..at + n]`.
+    /// Its skipped windows: `windows[at..at + n]` of the construction that last asked for it
+    /// (the current one's if `used` is its generation, else [`LegMemo::windows`]).
     pub windows_at: u32,
     pub windows_n: u32,
     /// The construction that last asked for it ([`LegMemo::generation`]).
@@ -79,7 +118,7 @@ pub struct LegMemo {
     pub(super) entries: HashMap<u64, Entry, BuildHasherDefault<IdentityHasher>>,
     /// Crossing arc lengths of the tested legs, each leg's run contiguous.
     pub(super) crossings: Vec<f64>,
-    /// Skipped windows of the entries, each entry's run contiguous.
+    /// The windows of the last construction, where the kept entries' skipped windows are.
     pub(super) windows: Vec<[Vec2; 2]>,
     /// The current construction's number.
     pub(super) generation: u32,
@@ -87,16 +126,31 @@ pub struct LegMemo {
     pub(super) hits: u64,
 }
 
-/// Whether entry `e` (its run in `pool`) is the leg of `key` skipping exactly `windows`.
-pub(super) fn same_leg(pool: &[[Vec2; 2]], e: &Entry, key: &Key, windows: &[[Vec2; 2]]) -> bool {
-    if e.key != *key {
+/// Whether entry `e` is the leg of `key` skipping `current[skipped]`: the key, and the windows
+/// compared bit for bit (`e`'s are in `current` if the construction `generation` asked for it
+/// already, else in `kept`, the last construction's).
+pub(super) fn same_leg(
+    kept: &[[Vec2; 2]],
+    current: &[[Vec2; 2]],
+    generation: u32,
+    e: &Entry,
+    key: &Key,
+    skipped: std::ops::Range<usize>,
+) -> bool {
+    if e.key != *key || e.windows_n as usize != skipped.len() {
         return false;
     }
-    let stored = &pool[e.windows_at as usize..(e.windows_at + e.windows_n) as usize];
-    stored.len() == windows.len()
-        && stored.iter().zip(windows).all(|(s, w)| {
-            (0..2).all(|k| s[k].x.to_bits() == w[k].x.to_bits() && s[k].y.to_bits() == w[k].y.to_bits())
-        })
+    let (at, n) = (e.windows_at as usize, e.windows_n as usize);
+    let stored = if e.used == generation {
+        if at == skipped.start {
+            return true;
+        }
+        &current[at..at + n]
+    } else {
+        &kept[at..at + n]
+    };
+    let bits = |w: &[Vec2; 2]| [w[0].x.to_bits(), w[0].y.to_bits(), w[1].x.to_bits(), w[1].y.to_bits()];
+    stored.iter().zip(&current[skipped]).all(|(s, w)| bits(s) == bits(w))
 }
 
 impl LegMemo {
@@ -122,31 +176,33 @@ impl LegMemo {
     }
 
     /// Keeps only the legs the last construction asked for (a kept memo holds one route's
-    /// worth), compacting the crossing and window runs.
-    pub fn retain_last(&mut self) {
+    /// worth), with that construction's `windows` (where their skipped windows are), compacting
+    /// the crossing runs.
+    pub(super) fn retain_last(&mut self, windows: Vec<[Vec2; 2]>) {
         let generation = self.generation;
-        let (old_c, old_w) = (std::mem::take(&mut self.crossings), std::mem::take(&mut self.windows));
+        let old_c = std::mem::take(&mut self.crossings);
         self.entries.retain(|_, e| e.used == generation);
         for e in self.entries.values_mut() {
-            let (a, n) = (e.windows_at as usize, e.windows_n as usize);
-            e.windows_at = self.windows.len() as u32;
-            self.windows.extend_from_slice(&old_w[a..a + n]);
             if let Some(Some((cost, at, n, complete))) = e.tested {
                 let moved = self.crossings.len();
                 self.crossings.extend_from_slice(&old_c[at..at + n]);
                 e.tested = Some(Some((cost, moved, n, complete)));
             }
         }
+        self.windows = windows;
     }
 
     /// Forgets the tests (window crossings and keep-out length) of every leg whose box meets one
-    /// of `changed` (boxes `[x0, y0, x1, y1]` of triangles whose keep-out status changed), and
-    /// every keep-out length known only as a lower bound (which depends on the order the
-    /// triangles were visited in). The Dubins segments stay: they depend on the ends only.
+    /// of `changed` (boxes `[x0, y0, x1, y1]` of triangles whose keep-out status changed). The
+    /// Dubins segments stay: they depend on the ends only. A keep-out length known only as a
+    /// lower bound (a test stopped past its limit) stays too: it is used only where it decides
+    /// in any order of summation, hence whatever the index (`PARTIAL_DEFLATION`).
     pub fn invalidate(&mut self, changed: &[[f64; 4]]) {
+        if changed.is_empty() {
+            return;
+        }
         for e in self.entries.values_mut() {
-            let partial = matches!(e.tested, Some(Some((_, _, _, false))));
-            if partial || changed.iter().any(|c| boxes_meet(c, &e.bbox)) {
+            if e.tested.is_some() && changed.iter().any(|c| boxes_meet(c, &e.bbox)) {
                 e.tested = None;
             }
         }
@@ -196,5 +252,34 @@ impl Hasher for IdentityHasher {
     }
     fn write_u64(&mut self, x: u64) {
         self.0 = x;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The hash of a run depends on its windows only: equal runs at different places of two
+    /// lists hash alike, and changing, dropping or reordering a window changes the hash.
+    #[test]
+    fn run_hashes_follow_the_windows_not_their_place() {
+        let w = |i: u32| [Vec2::new(f64::from(i), 1.0), Vec2::new(f64::from(i), 2.0 + f64::from(i))];
+        let a: Vec<[Vec2; 2]> = (0..40).map(w).collect();
+        let b: Vec<[Vec2; 2]> = (7..60).map(w).collect();
+        let (ha, hb) = (WindowHashes::new(&a), WindowHashes::new(&b));
+        for lo in 7..40 {
+            for hi in lo..40 {
+                assert_eq!(ha.run(lo..hi), hb.run(lo - 7..hi - 7), "run {lo}..{hi}");
+            }
+        }
+        assert_ne!(ha.run(10..20), ha.run(10..21));
+        assert_ne!(ha.run(10..20), ha.run(11..21));
+        assert_ne!(ha.run(0..0), ha.run(0..1));
+        let mut c = a.clone();
+        c.swap(12, 13);
+        assert_ne!(ha.run(10..20), WindowHashes::new(&c).run(10..20));
+        c = a.clone();
+        c[15][1].y = -0.0;
+        assert_ne!(ha.run(10..20), WindowHashes::new(&c).run(10..20));
     }
 }
