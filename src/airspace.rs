@@ -71,6 +71,16 @@ impl<K: PartialEq> KeptNoFlyIndex<K> {
         index
     }
 
+    /// Take `other`'s kept index if this one keeps none (used only if its state is asked for).
+    pub(crate) fn share_from(&mut self, other: &KeptNoFlyIndex<K>)
+    where
+        K: Clone,
+    {
+        if self.kept.is_none() {
+            self.kept.clone_from(&other.kept);
+        }
+    }
+
     /// Drop the kept index.
     pub(crate) fn clear(&mut self) {
         self.kept = None;

@@ -251,6 +251,23 @@ impl Planner {
 }
 
 impl Planner {
+    /// Take the caches `later` (a later state of the same mission) kept between decisions where
+    /// this planner has none: its field values and midpoint layout, its targets' trees and its
+    /// no-fly index. Each is used only where its key matches the state it is asked in, so the
+    /// decisions are the same with them or without them; a run resumed from an early state
+    /// (before its first reassignment) then does not build them again (`sim::attrition`).
+    pub(crate) fn share_caches_from(&mut self, later: &Planner) {
+        if self.field_values.is_none() {
+            self.field_values.clone_from(&later.field_values);
+        }
+        if self.target_trees.is_none() {
+            self.target_trees.clone_from(&later.target_trees);
+        }
+        self.no_fly_index.share_from(&later.no_fly_index);
+    }
+}
+
+impl Planner {
     /// The index of the no-fly triangles `no_fly` (the flags of a graph of this planner's current
     /// triangulation, field and parameters) in `region`: built once per such state and region,
     /// shared by the decisions that follow (a reassignment indexes nothing again).

@@ -412,6 +412,16 @@ impl Baseline {
             }
             checkpoints.push(Checkpoint::of(&mut sim));
         };
+        // A run resumes from its last shared state; states before the baseline's first
+        // reassignment keep no graph layout or trees yet: they take those of the later states,
+        // so that every run does not build them again at its first loss.
+        if let Some(last) = checkpoints.last_mut() {
+            last.sim.planner.share_caches_from(&sim.planner);
+        }
+        for i in (0..checkpoints.len().saturating_sub(1)).rev() {
+            let (earlier, later) = checkpoints.split_at_mut(i + 1);
+            earlier[i].sim.planner.share_caches_from(&later[0].sim.planner);
+        }
         let end = sim.finish(status);
         let mut strike_t = vec![f64::INFINITY; n];
         for e in &sim.events {
