@@ -714,10 +714,36 @@ struct Ctx<'a> {
 
 
 /// Reusable A* buffers (one per rayon job): sparse, as a search settles few nodes.
+/// Hasher of node ids (graph indices, not attacker input): one multiply, its high half folded
+/// into the low bits the table indexes by. SipHash cost more than the rest of a search's step.
+#[derive(Default)]
+struct NodeHasher(u64);
+
+impl std::hash::Hasher for NodeHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(self.0.rotate_left(8) ^ u64::from(b));
+        }
+    }
+    fn write_u32(&mut self, x: u32) {
+        self.write_u64(u64::from(x));
+    }
+    fn write_u64(&mut self, x: u64) {
+        let h = x.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        self.0 = h ^ (h >> 32);
+    }
+}
+
+/// Node-keyed map of a search.
+type NodeMap<V> = std::collections::HashMap<u32, V, std::hash::BuildHasherDefault<NodeHasher>>;
+
 #[derive(Default)]
 struct Search {
     /// Node → (distance, predecessor).
-    label: std::collections::HashMap<u32, (f64, u32)>,
+    label: NodeMap<(f64, u32)>,
     heap: BinaryHeap<Entry>,
     near: Vec<usize>,
 }
