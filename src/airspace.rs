@@ -175,8 +175,8 @@ impl NoFlyIndex {
         use rayon::prelude::*;
         let ids: Vec<usize> = no_fly.par_iter().enumerate().filter(|&(_, &f)| f).map(|(t, _)| t).collect();
         let verts: Vec<[usize; 3]> = ids.par_iter().map(|&t| tri.triangle(t)).collect();
-        // Positions of the triangles `previous` holds with the same vertices (both in index order).
-        let mut known: Vec<Option<[Vec2; 3]>> = vec![None; ids.len()];
+        // Where `previous` holds the same triangle (both in index order; `u32::MAX`: nowhere).
+        let mut known: Vec<u32> = vec![u32::MAX; ids.len()];
         if let Some(p) = previous {
             let mut j = 0;
             for (k, &t) in ids.iter().enumerate() {
@@ -184,16 +184,19 @@ impl NoFlyIndex {
                     j += 1;
                 }
                 if j < p.triangles.len() && p.triangles[j].0 == t && p.verts[j] == verts[k] {
-                    known[k] = Some(p.triangles[j].1);
+                    known[k] = j as u32;
                 }
             }
         }
         let triangles: Vec<(usize, [Vec2; 3], [f64; 4])> = ids
             .par_iter()
             .zip(known.par_iter())
-            .map(|(&t, k)| {
-                let v = k.unwrap_or_else(|| canonical(tri.triangle_positions(t)));
-                (t, v, tri_box(&v))
+            .map(|(&t, &j)| match previous.filter(|_| j != u32::MAX) {
+                Some(p) => p.triangles[j as usize],
+                None => {
+                    let v = canonical(tri.triangle_positions(t));
+                    (t, v, tri_box(&v))
+                }
             })
             .collect();
         let size = region.size();

@@ -201,8 +201,12 @@ impl LegMemo {
         if changed.is_empty() {
             return;
         }
+        // The changes are mostly local (around a pop-up): their union box rejects most legs.
+        let union = changed.iter().fold([f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY], |u, c| {
+            [u[0].min(c[0]), u[1].min(c[1]), u[2].max(c[2]), u[3].max(c[3])]
+        });
         for e in self.entries.values_mut() {
-            if e.tested.is_some() && changed.iter().any(|c| boxes_meet(c, &e.bbox)) {
+            if e.tested.is_some() && boxes_meet(&union, &e.bbox) && changed.iter().any(|c| boxes_meet(c, &e.bbox)) {
                 e.tested = None;
             }
         }
