@@ -975,7 +975,7 @@ fn build(
     }
 
     // Assemble: every leg, cut where it crosses the windows it skips.
-    let mut trajectory = Trajectory::empty(start);
+    let mut trajectory = Trajectory::with_capacity(start, k + 1);
     let mut waypoints = Vec::with_capacity(k);
     let mut crossings = Vec::new();
     let mut a = start;

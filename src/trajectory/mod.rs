@@ -558,6 +558,16 @@ impl Trajectory {
         Trajectory { start, pieces: Vec::new(), offsets: Vec::new(), segments: Vec::new() }
     }
 
+    /// [`Trajectory::empty`] with room for `segments` segments of up to three pieces each.
+    pub fn with_capacity(start: Pose, segments: usize) -> Trajectory {
+        Trajectory {
+            start,
+            pieces: Vec::with_capacity(3 * segments),
+            offsets: Vec::with_capacity(3 * segments),
+            segments: Vec::with_capacity(segments),
+        }
+    }
+
     /// Appends a segment that flies to `to` (with `to_heading` if constrained). The caller makes
     /// it start where the trajectory ends; [`Trajectory::check`] verifies that.
     pub fn push_segment(&mut self, seg: &Segment, to: Vec2, to_heading: Option<f64>) {

@@ -177,11 +177,18 @@ impl LegMemo {
 
     /// Keeps only the legs the last construction asked for (a kept memo holds one route's
     /// worth), with that construction's `windows` (where their skipped windows are), compacting
-    /// the crossing runs.
+    /// the crossing runs when the dropped ones are most of them.
     pub(super) fn retain_last(&mut self, windows: Vec<[Vec2; 2]>) {
         let generation = self.generation;
-        let old_c = std::mem::take(&mut self.crossings);
         self.entries.retain(|_, e| e.used == generation);
+        self.windows = windows;
+        // The crossing runs of the dropped legs are compacted away only once they are most of
+        // the pool (a replan keeps most legs: copying the pool every time cost more).
+        let live: usize = self.entries.values().map(|e| if let Some(Some((_, _, n, _))) = e.tested { n } else { 0 }).sum();
+        if self.crossings.len() <= 2 * live + 4096 {
+            return;
+        }
+        let old_c = std::mem::take(&mut self.crossings);
         for e in self.entries.values_mut() {
             if let Some(Some((cost, at, n, complete))) = e.tested {
                 let moved = self.crossings.len();
@@ -189,7 +196,6 @@ impl LegMemo {
                 e.tested = Some(Some((cost, moved, n, complete)));
             }
         }
-        self.windows = windows;
     }
 
     /// Forgets the tests (window crossings and keep-out length) of every leg whose box meets one
