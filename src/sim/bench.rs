@@ -236,8 +236,8 @@ pub fn event_bench(threats: usize, uavs: usize, seed: u64) -> Result<EventBenchR
         .map(|k| Threat { position: centre + Vec2::new(13.7 + 211.3 * k as f64, -21.1 + 97.9 * k as f64), strength: 1.0 })
         .collect();
 
-    // Successive pop-ups on one state, as in a mission (the first also pays the growth of the
-    // arrays copied with their exact length at seeding).
+    // Successive pop-ups on one state, as in a mission (the first also repairs the references
+    // from the t = 0 state, and its UAVs have flown further since their last construction).
     let mut runs: Vec<EventTimes> = Vec::with_capacity(BENCH_RUNS);
     let mut last: Option<crate::sim::live::LiveDecision> = None;
     for &popup in &popups {

@@ -189,6 +189,9 @@ pub struct LiveDecision {
 /// Minimum length of a parallel chunk of the streaming passes.
 const CHUNK: usize = 8192;
 
+/// Least number of edges and of triangles a seeded live graph has room for beyond its own.
+const ROOM: usize = 1024;
+
 impl LiveGraph {
     /// Seed from a graph built over `tri` (its midpoint and centroid costs are reused as they are).
     pub fn from_graph(tri: &Triangulation, params: GraphParams, g: &Graph) -> LiveGraph {
@@ -223,6 +226,20 @@ impl LiveGraph {
         for t in 0..n_t {
             live.tri_pair_max[t] = live.pair_max(tri, t);
         }
+        // Room for the edges and triangles of many insertions (each adds about three edges and
+        // two triangles): the first pop-up of a mission then does not copy every array to grow
+        // it (about 20 ms at 100,000 threats, on the event's clock).
+        let (re, rt) = (ROOM.max(n_e / 64), ROOM.max(n_t / 64));
+        live.edge_verts.reserve_exact(re);
+        live.edge_eligible.reserve_exact(re);
+        live.edge_mid.reserve_exact(re);
+        live.edge_j.reserve_exact(re);
+        live.edge_born.reserve_exact(re);
+        live.tri_verts.reserve_exact(rt);
+        live.tri_centroid.reserve_exact(rt);
+        live.tri_bound.reserve_exact(rt);
+        live.tri_no_fly.reserve_exact(rt);
+        live.tri_pair_max.reserve_exact(rt);
         live
     }
 
