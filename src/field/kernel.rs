@@ -251,6 +251,87 @@ fn direct_plain(xs: &[f64], ys: &[f64], ss: &[f64], p: Vec2) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// `expand_many` for one vector width: the AVX2 and AVX-512 kernels are this one body with
+/// their own intrinsics, so that every lane is computed alike, operation for operation (their
+/// results are the same bits; the module docs' rounding bounds hold for both).
+#[cfg(target_arch = "x86_64")]
+macro_rules! expand_many_kernel {
+    (
+        $(#[$doc:meta])*
+        feature: $feature:literal, lanes: $lanes:literal, nv_max: $nv_max:literal,
+        $setzero:ident, $loadu:ident, $storeu:ident, $set1:ident,
+        $add:ident, $sub:ident, $mul:ident, $div:ident, $fmadd:ident, $fmsub:ident, $fnmadd:ident
+    ) => {
+        $(#[$doc])*
+        #[target_feature(enable = $feature)]
+        pub(super) unsafe fn expand_many<const NV: usize>(
+            mom: &[f64],
+            scale: f64,
+            ux: &[f64; super::MANY],
+            uy: &[f64; super::MANY],
+            q: usize,
+            out: &mut [f64; super::MANY],
+        ) {
+            const N: usize = super::MAX_ORDER + 1;
+            debug_assert!(q < N && mom.len() >= (q + 1) * (q + 2) && NV <= $nv_max);
+            // SAFETY (whole body): lane loads/stores within the 16-double arrays (`NV <= nv_max`
+            // vectors of `lanes` doubles), `mom` indices below `(q + 1) (q + 2)`; CPU features
+            // by the caller.
+            unsafe {
+                let zero = $setzero();
+                let mut ar = [[zero; NV]; N];
+                let mut ai = [[zero; NV]; N];
+                let mut r2 = [zero; NV];
+                for v in 0..NV {
+                    let x = $loadu(ux.as_ptr().add($lanes * v));
+                    let y = $loadu(uy.as_ptr().add($lanes * v));
+                    r2[v] = $fmadd(x, x, $mul(y, y));
+                    // w = scale / u = scale conj(u) / |u|^2.
+                    let k = $div($set1(scale), r2[v]);
+                    let wr = $mul(k, x);
+                    let wi = $sub(zero, $mul(k, y));
+                    let (mut pr, mut pi) = ($set1(1.0), zero);
+                    for n in 0..=q {
+                        let c = $set1((n + 1) as f64);
+                        ar[n][v] = $mul(c, pr);
+                        ai[n][v] = $mul(c, pi);
+                        let t = $fmsub(pr, wr, $mul(pi, wi));
+                        pi = $fmadd(pr, wi, $mul(pi, wr));
+                        pr = t;
+                    }
+                }
+                let mut total = [zero; NV];
+                let two = $set1(2.0);
+                let m0 = mom.as_ptr();
+                for n in 0..=q {
+                    let base = n * (n + 1);
+                    let mut sr = [zero; NV];
+                    let mut si = [zero; NV];
+                    for m in 0..n {
+                        let mr = $set1(*m0.add(base + 2 * m));
+                        let mi = $set1(*m0.add(base + 2 * m + 1));
+                        for v in 0..NV {
+                            // conj(a_m) M_nm
+                            sr[v] = $fmadd(ar[m][v], mr, $fmadd(ai[m][v], mi, sr[v]));
+                            si[v] = $fmadd(ar[m][v], mi, $fnmadd(ai[m][v], mr, si[v]));
+                        }
+                    }
+                    let mnn = $set1(*m0.add(base + 2 * n));
+                    for v in 0..NV {
+                        let re = $fmsub(ar[n][v], sr[v], $mul(ai[n][v], si[v]));
+                        let norm = $fmadd(ar[n][v], ar[n][v], $mul(ai[n][v], ai[n][v]));
+                        total[v] = $add(total[v], $fmadd(two, re, $mul(norm, mnn)));
+                    }
+                }
+                for v in 0..NV {
+                    let inv_r4 = $div($set1(1.0), $mul(r2[v], r2[v]));
+                    $storeu(out.as_mut_ptr().add($lanes * v), $mul(total[v], inv_r4));
+                }
+            }
+        }
+    };
+}
+
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{PAIR_MAX, PAIR_MIN, direct_plain};
@@ -270,75 +351,15 @@ mod avx2 {
         }
     }
 
-    /// See [`super::Kernel::expand_many`]: `4 NV` points in lanes.
-    ///
-    /// # Safety
-    /// The CPU must support `avx2` and `fma`; `q <= MAX_ORDER`, `mom.len() >= (q+1)(q+2)`,
-    /// `NV <= 4`.
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn expand_many<const NV: usize>(
-        mom: &[f64],
-        scale: f64,
-        ux: &[f64; super::MANY],
-        uy: &[f64; super::MANY],
-        q: usize,
-        out: &mut [f64; super::MANY],
-    ) {
-        const N: usize = super::MAX_ORDER + 1;
-        debug_assert!(q < N && mom.len() >= (q + 1) * (q + 2) && NV <= 4);
-        // SAFETY (whole body): lane loads/stores within the 16-double arrays (`NV <= 4`), `mom`
-        // indices below `(q + 1) (q + 2)`; CPU features by the caller.
-        unsafe {
-            let zero = _mm256_setzero_pd();
-            let mut ar = [[zero; NV]; N];
-            let mut ai = [[zero; NV]; N];
-            let mut r2 = [zero; NV];
-            for v in 0..NV {
-                let x = _mm256_loadu_pd(ux.as_ptr().add(4 * v));
-                let y = _mm256_loadu_pd(uy.as_ptr().add(4 * v));
-                r2[v] = _mm256_fmadd_pd(x, x, _mm256_mul_pd(y, y));
-                // w = scale / u = scale conj(u) / |u|^2.
-                let k = _mm256_div_pd(_mm256_set1_pd(scale), r2[v]);
-                let wr = _mm256_mul_pd(k, x);
-                let wi = _mm256_sub_pd(zero, _mm256_mul_pd(k, y));
-                let (mut pr, mut pi) = (_mm256_set1_pd(1.0), zero);
-                for n in 0..=q {
-                    let c = _mm256_set1_pd((n + 1) as f64);
-                    ar[n][v] = _mm256_mul_pd(c, pr);
-                    ai[n][v] = _mm256_mul_pd(c, pi);
-                    let t = _mm256_fmsub_pd(pr, wr, _mm256_mul_pd(pi, wi));
-                    pi = _mm256_fmadd_pd(pr, wi, _mm256_mul_pd(pi, wr));
-                    pr = t;
-                }
-            }
-            let mut total = [zero; NV];
-            let two = _mm256_set1_pd(2.0);
-            let m0 = mom.as_ptr();
-            for n in 0..=q {
-                let base = n * (n + 1);
-                let mut sr = [zero; NV];
-                let mut si = [zero; NV];
-                for m in 0..n {
-                    let mr = _mm256_set1_pd(*m0.add(base + 2 * m));
-                    let mi = _mm256_set1_pd(*m0.add(base + 2 * m + 1));
-                    for v in 0..NV {
-                        // conj(a_m) M_nm
-                        sr[v] = _mm256_fmadd_pd(ar[m][v], mr, _mm256_fmadd_pd(ai[m][v], mi, sr[v]));
-                        si[v] = _mm256_fmadd_pd(ar[m][v], mi, _mm256_fnmadd_pd(ai[m][v], mr, si[v]));
-                    }
-                }
-                let mnn = _mm256_set1_pd(*m0.add(base + 2 * n));
-                for v in 0..NV {
-                    let re = _mm256_fmsub_pd(ar[n][v], sr[v], _mm256_mul_pd(ai[n][v], si[v]));
-                    let norm = _mm256_fmadd_pd(ar[n][v], ar[n][v], _mm256_mul_pd(ai[n][v], ai[n][v]));
-                    total[v] = _mm256_add_pd(total[v], _mm256_fmadd_pd(two, re, _mm256_mul_pd(norm, mnn)));
-                }
-            }
-            for v in 0..NV {
-                let inv_r4 = _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_mul_pd(r2[v], r2[v]));
-                _mm256_storeu_pd(out.as_mut_ptr().add(4 * v), _mm256_mul_pd(total[v], inv_r4));
-            }
-        }
+    expand_many_kernel! {
+        /// See [`super::Kernel::expand_many`]: `4 NV` points in lanes.
+        ///
+        /// # Safety
+        /// The CPU must support `avx2` and `fma`; `q <= MAX_ORDER`, `mom.len() >= (q+1)(q+2)`,
+        /// `NV <= 4`.
+        feature: "avx2,fma", lanes: 4, nv_max: 4,
+        _mm256_setzero_pd, _mm256_loadu_pd, _mm256_storeu_pd, _mm256_set1_pd,
+        _mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd, _mm256_div_pd, _mm256_fmadd_pd, _mm256_fmsub_pd, _mm256_fnmadd_pd
     }
 
     /// See [`super::Kernel::direct_many`]: `4 NV` points in lanes; false (and `out` unusable)
@@ -485,7 +506,7 @@ mod avx2 {
 /// CPUs whatever the vector width; the reciprocal runs on the FMA ports at 8 lanes per cycle.
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::{MANY, MAX_ORDER, PAIR_MAX, PAIR_MIN};
+    use super::{MANY, PAIR_MAX, PAIR_MIN};
     use std::arch::x86_64::*;
 
     /// `1 / x` for `x` a normal number (see the module docs).
@@ -569,74 +590,14 @@ mod avx512 {
         }
     }
 
-    /// See [`super::Kernel::expand_many`]: `8 NV` points in lanes, each lane computed as the
-    /// AVX2 kernel computes it.
-    ///
-    /// # Safety
-    /// The CPU must support `avx512f`; `q <= MAX_ORDER`, `mom.len() >= (q+1)(q+2)`, `NV <= 2`.
-    #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn expand_many<const NV: usize>(
-        mom: &[f64],
-        scale: f64,
-        ux: &[f64; MANY],
-        uy: &[f64; MANY],
-        q: usize,
-        out: &mut [f64; MANY],
-    ) {
-        const N: usize = MAX_ORDER + 1;
-        debug_assert!(q < N && mom.len() >= (q + 1) * (q + 2) && NV <= 2);
-        // SAFETY (whole body): lane loads/stores within the 16-double arrays (`NV <= 2`), `mom`
-        // indices below `(q + 1) (q + 2)`; CPU features by the caller.
-        unsafe {
-            let zero = _mm512_setzero_pd();
-            let mut ar = [[zero; NV]; N];
-            let mut ai = [[zero; NV]; N];
-            let mut r2 = [zero; NV];
-            for v in 0..NV {
-                let x = _mm512_loadu_pd(ux.as_ptr().add(8 * v));
-                let y = _mm512_loadu_pd(uy.as_ptr().add(8 * v));
-                r2[v] = _mm512_fmadd_pd(x, x, _mm512_mul_pd(y, y));
-                // w = scale / u = scale conj(u) / |u|^2.
-                let k = _mm512_div_pd(_mm512_set1_pd(scale), r2[v]);
-                let wr = _mm512_mul_pd(k, x);
-                let wi = _mm512_sub_pd(zero, _mm512_mul_pd(k, y));
-                let (mut pr, mut pi) = (_mm512_set1_pd(1.0), zero);
-                for n in 0..=q {
-                    let c = _mm512_set1_pd((n + 1) as f64);
-                    ar[n][v] = _mm512_mul_pd(c, pr);
-                    ai[n][v] = _mm512_mul_pd(c, pi);
-                    let t = _mm512_fmsub_pd(pr, wr, _mm512_mul_pd(pi, wi));
-                    pi = _mm512_fmadd_pd(pr, wi, _mm512_mul_pd(pi, wr));
-                    pr = t;
-                }
-            }
-            let mut total = [zero; NV];
-            let two = _mm512_set1_pd(2.0);
-            let m0 = mom.as_ptr();
-            for n in 0..=q {
-                let base = n * (n + 1);
-                let mut sr = [zero; NV];
-                let mut si = [zero; NV];
-                for m in 0..n {
-                    let mr = _mm512_set1_pd(*m0.add(base + 2 * m));
-                    let mi = _mm512_set1_pd(*m0.add(base + 2 * m + 1));
-                    for v in 0..NV {
-                        // conj(a_m) M_nm
-                        sr[v] = _mm512_fmadd_pd(ar[m][v], mr, _mm512_fmadd_pd(ai[m][v], mi, sr[v]));
-                        si[v] = _mm512_fmadd_pd(ar[m][v], mi, _mm512_fnmadd_pd(ai[m][v], mr, si[v]));
-                    }
-                }
-                let mnn = _mm512_set1_pd(*m0.add(base + 2 * n));
-                for v in 0..NV {
-                    let re = _mm512_fmsub_pd(ar[n][v], sr[v], _mm512_mul_pd(ai[n][v], si[v]));
-                    let norm = _mm512_fmadd_pd(ar[n][v], ar[n][v], _mm512_mul_pd(ai[n][v], ai[n][v]));
-                    total[v] = _mm512_add_pd(total[v], _mm512_fmadd_pd(two, re, _mm512_mul_pd(norm, mnn)));
-                }
-            }
-            for v in 0..NV {
-                let inv_r4 = _mm512_div_pd(_mm512_set1_pd(1.0), _mm512_mul_pd(r2[v], r2[v]));
-                _mm512_storeu_pd(out.as_mut_ptr().add(8 * v), _mm512_mul_pd(total[v], inv_r4));
-            }
-        }
+    expand_many_kernel! {
+        /// See [`super::Kernel::expand_many`]: `8 NV` points in lanes, each lane computed as the
+        /// AVX2 kernel computes it (the same body, [`expand_many_kernel`]).
+        ///
+        /// # Safety
+        /// The CPU must support `avx512f`; `q <= MAX_ORDER`, `mom.len() >= (q+1)(q+2)`, `NV <= 2`.
+        feature: "avx512f", lanes: 8, nv_max: 2,
+        _mm512_setzero_pd, _mm512_loadu_pd, _mm512_storeu_pd, _mm512_set1_pd,
+        _mm512_add_pd, _mm512_sub_pd, _mm512_mul_pd, _mm512_div_pd, _mm512_fmadd_pd, _mm512_fmsub_pd, _mm512_fnmadd_pd
     }
 }
