@@ -102,11 +102,17 @@ pub fn canonical(v: [Vec2; 3]) -> [Vec2; 3] {
     [v[first], v[(first + 1) % 3], v[(first + 2) % 3]]
 }
 
+/// A triangle's vertices as bits: two triangles are the same triangle when these are equal
+/// (their vertices [`canonical`]).
+pub fn triangle_bits(v: &[Vec2; 3]) -> [(u64, u64); 3] {
+    v.map(|p| (p.x.to_bits(), p.y.to_bits()))
+}
+
 /// Boxes of the triangles no-fly in exactly one of `a` and `b` (compared by their vertices):
 /// where a keep-out length may differ between the two decisions (`O(f)` for `f` triangles).
 pub fn changed_boxes(a: &NoFlyIndex, b: &NoFlyIndex) -> Vec<[f64; 4]> {
     use std::collections::HashSet;
-    let key = |v: &[Vec2; 3]| v.map(|p| (p.x.to_bits(), p.y.to_bits()));
+    let key = triangle_bits;
     // Both lists are in triangle-index order, and an insertion renumbers few triangles: a merge
     // by index pairs off the unchanged ones; the rest are compared by their vertices.
     let (mut i, mut j) = (0, 0);
@@ -146,10 +152,6 @@ pub fn changed_boxes(a: &NoFlyIndex, b: &NoFlyIndex) -> Vec<[f64; 4]> {
 
 /// The box `[x0, y0, x1, y1]` of a triangle (m).
 pub fn triangle_box(t: &[Vec2; 3]) -> [f64; 4] {
-    tri_box(t)
-}
-
-fn tri_box(t: &[Vec2; 3]) -> [f64; 4] {
     [
         t[0].x.min(t[1].x).min(t[2].x),
         t[0].y.min(t[1].y).min(t[2].y),
@@ -195,7 +197,7 @@ impl NoFlyIndex {
                 Some(p) => p.triangles[j as usize],
                 None => {
                     let v = canonical(tri.triangle_positions(t));
-                    (t, v, tri_box(&v))
+                    (t, v, triangle_box(&v))
                 }
             })
             .collect();

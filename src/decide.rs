@@ -458,7 +458,7 @@ impl RouteMemos {
         let allowed_now: Vec<[Vec2; 3]> = allowed.iter().map(|&t| crate::airspace::canonical(tri.triangle_positions(t))).collect();
         if let Some((old, old_allowed)) = &memo.airspace {
             let mut changed: Vec<[f64; 4]> = self.changed(old, index).to_vec();
-            let same = |a: &[Vec2; 3], b: &[Vec2; 3]| a.iter().zip(b).all(|(p, q)| p.x.to_bits() == q.x.to_bits() && p.y.to_bits() == q.y.to_bits());
+            let same = |a: &[Vec2; 3], b: &[Vec2; 3]| crate::airspace::triangle_bits(a) == crate::airspace::triangle_bits(b);
             for t in old_allowed.iter().filter(|t| !allowed_now.iter().any(|u| same(t, u))) {
                 changed.push(crate::airspace::triangle_box(t));
             }

@@ -703,8 +703,7 @@ pub fn fillet_chain(start: Pose, portals: &[Portal], target: Vec2, r_min: f64) -
 /// `target`, never turning tighter than `r_min` (m), keeping out of what `airspace` forbids
 /// wherever it can (see the module docs).
 pub fn corridor_route(start: Pose, portals: &[Portal], target: Vec2, r_min: f64, airspace: &dyn Airspace) -> CorridorRoute {
-    let windows: Vec<[Vec2; 2]> = portals.iter().map(|p| p.window).collect();
-    build(start, portals, target, r_min, airspace, &mut LegMemo::default(), &windows)
+    corridor_route_with(start, portals, target, r_min, airspace, &mut LegMemo::default())
 }
 
 /// [`corridor_route`] with the legs of `memo`, kept from earlier constructions for the same UAV:
