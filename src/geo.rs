@@ -201,6 +201,21 @@ impl<'a, T> Located<'a, T> {
     pub fn new(items: &'a [T], proj: Option<&Projection>, at: fn(&T) -> Vec2) -> Self {
         Located { items, proj: proj.cloned(), at }
     }
+
+    /// The items.
+    pub fn items(&self) -> &'a [T] {
+        self.items
+    }
+
+    /// The `lat_lon` item `i` is written with (none without a projection).
+    pub fn lat_lon(&self, i: usize) -> Option<LatLon> {
+        self.proj.as_ref().map(|p| p.to_geo((self.at)(&self.items[i])))
+    }
+
+    /// The same located list with no item (a document's shell).
+    pub fn emptied(&self) -> Self {
+        Located { items: &[], proj: self.proj.clone(), at: self.at }
+    }
 }
 
 /// One item with its `lat_lon`.

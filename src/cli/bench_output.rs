@@ -64,33 +64,38 @@ pub fn output(threats: usize, uavs: usize, targets: usize, runs: usize, seed: u6
 }
 
 /// The `uavcoop plan` process itself (this executable, `--pattern-budget 0`) on scenario `s`,
-/// `runs` times: its wall time from spawn to exit against the `timings.total` its plan.json
-/// reports (medians).
+/// `runs` times, as it is and with `--sync`: its wall time from spawn to exit against the
+/// `timings.total` its plan.json reports (medians).
 fn process(s: &uavcoop::scenario::Scenario, dir: &std::path::Path, runs: usize) -> anyhow::Result<()> {
     let scenario = dir.join("scenario.toml");
     std::fs::write(&scenario, s.to_toml_string())?;
     let out = dir.join("process");
     let exe = std::env::current_exe()?;
-    let (mut wall, mut total) = (Vec::new(), Vec::new());
-    for _ in 0..runs.max(1) {
-        let clock = Instant::now();
-        let status = std::process::Command::new(&exe)
-            .arg("plan")
-            .arg(&scenario)
-            .arg("--out")
-            .arg(&out)
-            .args(["--pattern-budget", "0", "--quiet"])
-            .status()?;
-        wall.push(clock.elapsed().as_secs_f64());
-        anyhow::ensure!(status.success(), "uavcoop plan failed: {status}");
-        let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("plan.json"))?)?;
-        total.push(doc["timings"]["total"].as_f64().ok_or_else(|| anyhow::anyhow!("plan.json has timings.total"))?);
-    }
     let med = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
-    let (wall, total) = (med(wall), med(total));
+    let mut rows = Vec::new();
+    for sync in [false, true] {
+        let (mut wall, mut total) = (Vec::new(), Vec::new());
+        for _ in 0..runs.max(1) {
+            let clock = Instant::now();
+            let status = std::process::Command::new(&exe)
+                .arg("plan")
+                .arg(&scenario)
+                .arg("--out")
+                .arg(&out)
+                .args(["--pattern-budget", "0", "--quiet"])
+                .args(sync.then_some("--sync"))
+                .status()?;
+            wall.push(clock.elapsed().as_secs_f64());
+            anyhow::ensure!(status.success(), "uavcoop plan failed: {status}");
+            let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("plan.json"))?)?;
+            total.push(doc["timings"]["total"].as_f64().ok_or_else(|| anyhow::anyhow!("plan.json has timings.total"))?);
+        }
+        let ratios: Vec<f64> = wall.iter().zip(&total).map(|(w, t)| w / t).collect();
+        rows.push((sync, med(wall), med(total), med(ratios)));
+    }
     // The process reads the scenario before planning: that is part of the whole too.
     let mut read = Vec::new();
     for _ in 0..runs.max(1) {
@@ -100,11 +105,13 @@ fn process(s: &uavcoop::scenario::Scenario, dir: &std::path::Path, runs: usize) 
     }
     let bytes = std::fs::metadata(&scenario)?.len();
     println!("  reading the scenario ({:.1} MB) {:>7.1} ms (in this process)", bytes as f64 / 1e6, 1e3 * med(read));
-    println!(
-        "  the `uavcoop plan` process  {:>9.1} ms   its timings.total {:>9.1} ms   whole / planning: {:.2}",
-        1e3 * wall,
-        1e3 * total,
-        wall / total
-    );
+    for (sync, wall, total, ratio) in rows {
+        println!(
+            "  the `uavcoop plan{}` process {:>9.1} ms   its timings.total {:>9.1} ms   whole / planning: {ratio:.2} (median of runs)",
+            if sync { " --sync" } else { "" },
+            1e3 * wall,
+            1e3 * total,
+        );
+    }
     Ok(())
 }

@@ -31,6 +31,11 @@ struct Cli {
     /// Draw the threat-cost heat map under the map figures.
     #[arg(long, global = true)]
     heat_map: bool,
+    /// Sync every output to the disk before renaming it into place (fsync), so that a power cut
+    /// just after the run cannot leave a file without its bytes. Without it outputs are still
+    /// atomic: whole or absent, never partial.
+    #[arg(long, global = true)]
+    sync: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -233,7 +238,8 @@ enum BenchCommand {
         uavs: usize,
         #[arg(long, default_value_t = 10)]
         targets: usize,
-        #[arg(long, default_value_t = 3)]
+        /// Runs of each measurement (medians; the processes' wall times vary by tens of ms).
+        #[arg(long, default_value_t = 9)]
         runs: usize,
         #[arg(long, default_value_t = 1)]
         seed: u64,
@@ -323,6 +329,7 @@ impl From<anyhow::Error> for Failure {
 /// Run the command line; returns the exit code.
 pub fn main() -> i32 {
     let cli = Cli::parse();
+    export::sync_outputs(cli.sync);
     if !matches!(cli.command, Command::Serve { .. }) {
         die_on_broken_pipe();
     }
@@ -588,30 +595,87 @@ pub(crate) fn plan_files(plan: &MissionPlan, o: &FigureOptions) -> Vec<(String, 
     files
 }
 
-/// [`plan_files`] staged in `staging` as they are made, so that no rendering thread waits on
-/// the disk: plan.json (the largest, about four fifths of the bytes) is formatted first, on
-/// every core, and a thread of its own writes each of its parts as soon as it is formatted and
-/// those before it are written; then the figures render while it syncs, and each figure is
-/// staged by a thread of its own. The names staged, in [`plan_files`]'s order.
+/// [`plan_files`] staged in `staging` as they are made, so that no core idles and no rendering
+/// thread waits on the disk: every thread of the pool takes the next job of one queue, and a
+/// thread of its own stages (writes and syncs) each file as it is made, plan.json part by part
+/// in order as the parts come ([`staging_jobs`]). The names staged, in [`plan_files`]'s order.
 pub(crate) fn stage_plan_files(plan: &MissionPlan, o: &FigureOptions, staging: &export::Staging) -> std::io::Result<Vec<String>> {
-    let join = |h: std::thread::ScopedJoinHandle<'_, std::io::Result<()>>| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+    type Staged<'s> = std::thread::ScopedJoinHandle<'s, std::io::Result<()>>;
+    let join = |h: Staged<'_>| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+    let figures = svg::PLAN_FIGURES;
+    let n = json::PlanJson::count(plan);
+    let doc = std::sync::OnceLock::new();
+    let doc = || doc.get_or_init(|| json::PlanJson::new(plan));
     std::thread::scope(|scope| -> std::io::Result<_> {
         let (parts, received) = std::sync::mpsc::channel();
-        let json_staged = scope.spawn(move || staging.stage_stream("plan.json", json::PLAN_JSON_PARTS, received));
-        json::plan_json_stream(plan, &|k, bytes| {
-            // A closed channel: the writer failed, and says why when joined.
-            let _ = parts.send((k, bytes));
+        let json_staged = scope.spawn(move || staging.stage_stream("plan.json", n, received));
+        let figures_staged = std::sync::Mutex::new(Vec::new());
+        let jobs = staging_jobs(n);
+        json::in_order_on_every_thread(jobs.len(), &|k| match jobs[k] {
+            StagingJob::Doc => {
+                doc();
+            }
+            StagingJob::Part(k) => {
+                // A closed channel: the writer failed, and says why when joined.
+                let _ = parts.send((k, doc().part(k)));
+            }
+            StagingJob::Figure(i) => {
+                let (name, draw) = figures[i];
+                let svg = draw(plan, o);
+                let staged = scope.spawn(move || staging.stage(name, svg.as_bytes()));
+                figures_staged.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push(staged);
+            }
         });
         drop(parts);
-        let figures = svg::plan_figures(plan, o);
-        let figures_staged = std::thread::scope(|inner| {
-            let handles: Vec<_> = figures.iter().map(|(n, svg)| inner.spawn(move || staging.stage(n, svg.as_bytes()))).collect();
-            handles.into_iter().try_for_each(join)
-        });
-        // Both joined before the first error is returned.
+        let figures_staged = figures_staged.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
+        // All joined before the first error is returned.
+        let figures_staged = figures_staged.into_iter().map(join).fold(Ok(()), std::io::Result::and);
         join(json_staged).and(figures_staged)?;
         Ok(std::iter::once("plan.json").chain(figures.iter().map(|(n, _)| *n)).map(str::to_owned).collect())
     })
+}
+
+#[cfg(test)]
+mod staging_tests {
+    use super::*;
+
+    #[test]
+    fn the_staging_queue_holds_every_figure_and_part_once_and_the_document_before_the_parts() {
+        for parts in [1, 2, 40] {
+            let jobs = staging_jobs(parts);
+            let figures: Vec<usize> = jobs.iter().filter_map(|j| if let StagingJob::Figure(i) = *j { Some(i) } else { None }).collect();
+            let mut sorted = figures.clone();
+            sorted.sort_unstable();
+            assert_eq!(sorted, (0..svg::PLAN_FIGURES.len()).collect::<Vec<_>>());
+            let part_jobs: Vec<usize> = jobs.iter().filter_map(|j| if let StagingJob::Part(k) = *j { Some(k) } else { None }).collect();
+            assert_eq!(part_jobs, (0..parts).collect::<Vec<_>>(), "the parts once each, in order");
+            let doc = jobs.iter().position(|j| *j == StagingJob::Doc).expect("the document is made");
+            assert!(jobs.iter().position(|j| matches!(j, StagingJob::Part(_))).expect("parts") > doc);
+        }
+    }
+}
+
+/// A job of [`stage_plan_files`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum StagingJob {
+    /// Make the document plan.json is cut from.
+    Doc,
+    /// Format part `k` of plan.json.
+    Part(usize),
+    /// Draw figure `i` of [`svg::PLAN_FIGURES`].
+    Figure(usize),
+}
+
+/// The queue of [`stage_plan_files`] for a plan.json of `parts` parts: the document, with the
+/// longest figure beside it, plan.json's parts in their order (the largest file reaches the
+/// disk first and is flushed while the figures are drawn), the other figures longest first. At
+/// 20,000 threats Fig. 3 takes about 29 ms, Figs. 2 and 10 about 21, Figs. 8 and 9 two or less.
+fn staging_jobs(parts: usize) -> Vec<StagingJob> {
+    use StagingJob::*;
+    let mut jobs = vec![Figure(1), Doc];
+    jobs.extend((0..parts).map(Part));
+    jobs.extend([Figure(0), Figure(4), Figure(2), Figure(3)]);
+    jobs
 }
 
 /// The files of a simulation: sim.json, tracks.csv and the replanning figure (paper Fig. 11).

@@ -195,44 +195,560 @@ fn member_bytes<T: Serialize + ?Sized>(doc: &T) -> Vec<u8> {
     v
 }
 
-/// plan.json: the bytes of [`to_bytes`] of [`PlanDoc::new`], with its members formatted in
-/// parallel (at 20,000 threats the document is 24 MB; its graph, routes and pattern table are
-/// the largest members).
+/// plan.json: the bytes of [`to_bytes`] of [`PlanDoc::new`], its [`PlanJson`] parts formatted
+/// in parallel.
 pub fn plan_json(p: &crate::decide::MissionPlan) -> Vec<u8> {
-    let slots = std::sync::Mutex::new(vec![Vec::new(); PLAN_JSON_PARTS]);
-    plan_json_stream(p, &|k, bytes| slots.lock().unwrap_or_else(std::sync::PoisonError::into_inner)[k] = bytes);
-    slots.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner).concat()
+    use rayon::prelude::*;
+    let doc = PlanJson::new(p);
+    let parts: Vec<Vec<u8>> = (0..doc.len()).into_par_iter().map(|k| doc.part(k)).collect();
+    parts.concat()
 }
 
-/// The number of parts of [`plan_json_stream`].
-pub const PLAN_JSON_PARTS: usize = 2 * PLAN_MEMBERS + 1;
-/// plan.json's members.
-const PLAN_MEMBERS: usize = 8;
+/// Graph nodes per part of [`PlanJson`] (about 140 bytes each).
+const NODES_PER_PART: usize = 4096;
+/// Graph edges per part of [`PlanJson`] (about 35 bytes each).
+const EDGES_PER_PART: usize = 16384;
+/// Routes per part of [`PlanJson`] (a route is some 100 kB at 20,000 threats).
+const ROUTES_PER_PART: usize = 1;
 
-/// [`plan_json`] in consecutive parts (the members and the text between them), as a stream:
-/// `part(k, bytes)` receives part `k` (of [`PLAN_JSON_PARTS`]) as soon as it is formatted, from
-/// whichever thread formatted it (the members are formatted in parallel, so parts arrive in any
-/// order; the text between members comes first). A writer can so write the first members while
-/// the last are still being formatted.
-pub fn plan_json_stream(p: &crate::decide::MissionPlan, part: &(dyn Fn(usize, Vec<u8>) + Sync)) {
-    use rayon::prelude::*;
-    let doc = PlanDoc::new(p);
-    // In PlanDoc's field order.
-    let members: [(&str, &(dyn Fn() -> Vec<u8> + Sync)); PLAN_MEMBERS] = [
-        ("scenario", &|| member_bytes(doc.scenario)),
-        ("notes", &|| member_bytes(&doc.notes)),
-        ("triangulation", &|| member_bytes(&doc.triangulation)),
-        ("graph", &|| member_bytes(&doc.graph)),
-        ("costs", &|| member_bytes(&doc.costs)),
-        ("assignment", &|| member_bytes(&doc.assignment)),
-        ("timings", &|| member_bytes(&doc.timings)),
-        ("routes", &|| member_bytes(&doc.routes)),
-    ];
-    for (i, (name, _)) in members.iter().enumerate() {
-        part(2 * i, format!("{}\n  \"{name}\": ", if i == 0 { "{" } else { "," }).into_bytes());
+/// plan.json cut into consecutive parts that can be formatted in parallel and written in order
+/// as they come: the text between members, the small members whole, and the long arrays (the
+/// graph's nodes and edges, the routes) in runs of elements. Concatenated, the parts are the
+/// bytes of [`to_bytes`] of [`PlanDoc::new`]. At 20,000 threats the graph alone is half of the
+/// 24 MB; formatted as one member it was the critical path, and nothing of it reached the disk
+/// before all of it was formatted.
+pub struct PlanJson<'a> {
+    /// The document without the arrays below (left empty in it).
+    doc: PlanDoc<'a>,
+    nodes: Vec<NodeDoc>,
+    edges: Vec<(u32, u32, f64)>,
+    routes: Vec<RouteDoc<'a>>,
+    parts: Vec<Part>,
+}
+
+/// One part of [`PlanJson`].
+enum Part {
+    /// Text known when the parts are cut (between members, the graph's shell).
+    Text(Vec<u8>),
+    /// A member of the document formatted whole.
+    Member(Member),
+    /// A run of the graph's nodes, edges, or of the routes.
+    Nodes(std::ops::Range<usize>),
+    Edges(std::ops::Range<usize>),
+    Routes(std::ops::Range<usize>),
+}
+
+/// The members of [`PlanDoc`] formatted whole.
+#[derive(Clone, Copy)]
+enum Member {
+    Scenario,
+    Notes,
+    Triangulation,
+    Costs,
+    Assignment,
+    Timings,
+}
+
+impl<'a> PlanJson<'a> {
+    /// The parts of `p`'s plan.json.
+    pub fn new(p: &'a crate::decide::MissionPlan) -> Self {
+        Self::with_runs(p, [NODES_PER_PART, EDGES_PER_PART, ROUTES_PER_PART])
     }
-    part(2 * PLAN_MEMBERS, b"\n}\n".to_vec());
-    members.par_iter().enumerate().for_each(|(i, (_, make))| part(2 * i + 1, make()));
+
+    /// The parts, with at most `runs` = (nodes, edges, routes) elements in an array's part.
+    fn with_runs(p: &'a crate::decide::MissionPlan, runs: [usize; 3]) -> Self {
+        let mut doc = PlanDoc::new(p);
+        let nodes = std::mem::take(&mut doc.graph.nodes);
+        let edges = std::mem::take(&mut doc.graph.edges);
+        let routes = std::mem::take(&mut doc.routes);
+        let mut parts = Vec::new();
+        let text = |t: &[u8], parts: &mut Vec<Part>| parts.push(Part::Text(t.to_vec()));
+        let member = |name: &str, first: bool| format!("{}\n  \"{name}\": ", if first { "{" } else { "," }).into_bytes();
+        // In PlanDoc's field order.
+        for (name, m) in [("scenario", Member::Scenario), ("notes", Member::Notes), ("triangulation", Member::Triangulation)] {
+            text(&member(name, matches!(m, Member::Scenario)), &mut parts);
+            parts.push(Part::Member(m));
+        }
+        // The graph's shell has its arrays empty: each `[]` is where its runs go.
+        text(&member("graph", false), &mut parts);
+        let shell = member_bytes(&doc.graph);
+        let (n, e) = (hole(&shell, "nodes"), hole(&shell, "edges"));
+        text(&shell[..n.start], &mut parts);
+        parts.extend(runs_of(nodes.len(), runs[0]).map(Part::Nodes));
+        text(&shell[n.end..e.start], &mut parts);
+        parts.extend(runs_of(edges.len(), runs[1]).map(Part::Edges));
+        text(&shell[e.end..], &mut parts);
+        for (name, m) in [("costs", Member::Costs), ("assignment", Member::Assignment), ("timings", Member::Timings)] {
+            text(&member(name, false), &mut parts);
+            parts.push(Part::Member(m));
+        }
+        text(&member("routes", false), &mut parts);
+        parts.extend(runs_of(routes.len(), runs[2]).map(Part::Routes));
+        text(b"\n}\n", &mut parts);
+        assert_eq!(parts.len(), Self::count_with_runs(p, runs), "PlanJson::count is the number of parts");
+        PlanJson { doc, nodes, edges, routes, parts }
+    }
+
+    /// The number of parts [`PlanJson::new`] cuts `p`'s plan.json into, known before the
+    /// document is made (so that a writer can wait for them while it is).
+    pub fn count(p: &crate::decide::MissionPlan) -> usize {
+        Self::count_with_runs(p, [NODES_PER_PART, EDGES_PER_PART, ROUTES_PER_PART])
+    }
+
+    fn count_with_runs(p: &crate::decide::MissionPlan, runs: [usize; 3]) -> usize {
+        // Six members with the text before each; the graph's text, its shell's three pieces;
+        // the routes' text; the end.
+        const FIXED: usize = 2 * 6 + 1 + 3 + 1 + 1;
+        let g = &p.decision.paths.graph;
+        let lengths = [g.num_nodes(), g.edges.len(), p.decision.routes.len()];
+        FIXED + (0..3).map(|i| runs_of(lengths[i], runs[i]).count()).sum::<usize>()
+    }
+
+    /// The number of parts.
+    pub fn len(&self) -> usize {
+        self.parts.len()
+    }
+
+    /// Whether there is no part (never: a document has text).
+    pub fn is_empty(&self) -> bool {
+        self.parts.is_empty()
+    }
+
+    /// The bytes of part `k` (formatted now; parts can be formatted in any order, on any thread).
+    pub fn part(&self, k: usize) -> Vec<u8> {
+        match &self.parts[k] {
+            Part::Text(t) => t.clone(),
+            Part::Member(m) => match m {
+                Member::Scenario => member_bytes(self.doc.scenario),
+                Member::Notes => member_bytes(&self.doc.notes),
+                Member::Triangulation => triangulation_bytes(&self.doc.triangulation),
+                Member::Costs => member_bytes(&self.doc.costs),
+                Member::Assignment => match &self.doc.assignment {
+                    Some(a) => assignment_bytes(a),
+                    None => member_bytes(&self.doc.assignment),
+                },
+                Member::Timings => member_bytes(&self.doc.timings),
+            },
+            Part::Nodes(r) => lines_run(&self.nodes, r.clone(), 2),
+            Part::Edges(r) => lines_run(&self.edges, r.clone(), 2),
+            Part::Routes(r) => routes_run(&self.routes, r.clone()),
+        }
+    }
+}
+
+/// `0..len` in consecutive runs of at most `per` (one empty run when `len` is 0, so that an
+/// empty array still has its part).
+fn runs_of(len: usize, per: usize) -> impl Iterator<Item = std::ops::Range<usize>> {
+    let per = per.max(1);
+    (0..len.div_ceil(per).max(1)).map(move |i| i * per..((i + 1) * per).min(len))
+}
+
+/// Where the empty array of member `key` is in `shell`, the text of a document's shell (the
+/// document with its long arrays left empty, to be written into it). The first `"key": []`:
+/// a string value cannot hold it, since its quotes would be escaped.
+fn hole(shell: &[u8], key: &str) -> std::ops::Range<usize> {
+    let needle = format!("\"{key}\": []");
+    let at = shell.windows(needle.len()).position(|w| w == needle.as_bytes()).expect("the shell has the member's empty array");
+    let at = at + needle.len() - 2;
+    at..at + 2
+}
+
+/// `shell` with the empty array of each member `keys[i]` replaced by what `fill(i, out)`
+/// appends, in the order the members come in the shell.
+fn splice(out: &mut Vec<u8>, shell: &[u8], keys: &[&str], mut fill: impl FnMut(usize, &mut Vec<u8>)) {
+    let mut from = 0;
+    for (i, key) in keys.iter().enumerate() {
+        let h = hole(&shell[from..], key);
+        out.extend_from_slice(&shell[from..from + h.start]);
+        fill(i, out);
+        from += h.end;
+    }
+    out.extend_from_slice(&shell[from..]);
+}
+
+/// The elements `run` of `items`, an array of containers (laid out one element per line)
+/// that sits `depth` containers deep, as bytes that concatenate over consecutive runs to the
+/// array's own: the first run opens it, each later one begins with the separator, the last
+/// closes it.
+fn array_run<T: Serialize>(items: &[T], run: std::ops::Range<usize>, depth: usize) -> Vec<u8> {
+    let (first, last) = (run.start == 0, run.end == items.len());
+    let mut v = Vec::new();
+    items[run].serialize(&mut serde_json::Serializer::with_formatter(&mut v, super::pretty::Pretty::nested(depth)))
+        .expect("documents serialise");
+    if !(first && last) {
+        // A run of a longer array is never empty, and its elements are on lines of their own.
+        debug_assert!(v.starts_with(b"[\n"), "an array of containers");
+    }
+    if !first {
+        v[0] = b',';
+    }
+    if !last {
+        // The closing line: a line break, the indent, `]`.
+        let close = v.iter().rposition(|&b| b == b'\n').expect("a run's closing line");
+        v.truncate(close);
+    }
+    v
+}
+
+/// An element of the long arrays of plan.json (the graph's nodes and edges) that writes its
+/// line itself: the bytes serde_json writes for it in the layout of [`super::pretty`], without
+/// the cost of serde's generic path (at 20,000 threats the graph is half of plan.json's 24 MB
+/// and took 45 ms to format through serde; written straight, a third of that). Tested against
+/// the serde path.
+trait Line {
+    /// Append this element's one-line form to `out`.
+    fn line(&self, out: &mut Vec<u8>);
+    /// About how many bytes [`Line::line`] appends (to size buffers).
+    const BYTES: usize;
+}
+
+/// `v` as serde_json writes an f64: the shortest representation that reads back exactly, and
+/// `null` for what JSON cannot hold.
+fn push_f64(out: &mut Vec<u8>, v: f64) {
+    if v.is_finite() {
+        out.extend_from_slice(zmij::Buffer::new().format_finite(v).as_bytes());
+    } else {
+        out.extend_from_slice(b"null");
+    }
+}
+
+fn push_uint(out: &mut Vec<u8>, v: u64) {
+    out.extend_from_slice(itoa::Buffer::new().format(v).as_bytes());
+}
+
+/// `[a, b]`, an array of two numbers on its line.
+fn push_pair(out: &mut Vec<u8>, a: f64, b: f64) {
+    out.push(b'[');
+    push_f64(out, a);
+    out.extend_from_slice(b", ");
+    push_f64(out, b);
+    out.push(b']');
+}
+
+impl Line for NodeDoc {
+    const BYTES: usize = 150;
+    fn line(&self, out: &mut Vec<u8>) {
+        out.extend_from_slice(match self.kind {
+            NodeKind::Midpoint => b"{\"kind\": \"midpoint\", \"position\": ",
+            NodeKind::Start => b"{\"kind\": \"start\", \"position\": ",
+            NodeKind::Target => b"{\"kind\": \"target\", \"position\": ",
+        });
+        push_pair(out, self.position[0], self.position[1]);
+        out.extend_from_slice(b", \"mu_threat\": ");
+        push_f64(out, self.mu_threat);
+        if let Some(j) = self.j {
+            out.extend_from_slice(b", \"j\": ");
+            push_f64(out, j);
+        }
+        if let Some([a, b]) = self.edge {
+            out.extend_from_slice(b", \"edge\": [");
+            push_uint(out, a as u64);
+            out.extend_from_slice(b", ");
+            push_uint(out, b as u64);
+            out.push(b']');
+        }
+        if let Some(i) = self.index {
+            out.extend_from_slice(b", \"index\": ");
+            push_uint(out, i as u64);
+        }
+        if let Some(ll) = self.lat_lon {
+            out.extend_from_slice(b", \"lat_lon\": ");
+            push_pair(out, ll.lat, ll.lon);
+        }
+        out.push(b'}');
+    }
+}
+
+impl Line for (u32, u32, f64) {
+    const BYTES: usize = 40;
+    fn line(&self, out: &mut Vec<u8>) {
+        out.push(b'[');
+        push_uint(out, self.0 as u64);
+        out.extend_from_slice(b", ");
+        push_uint(out, self.1 as u64);
+        out.extend_from_slice(b", ");
+        push_f64(out, self.2);
+        out.push(b']');
+    }
+}
+
+/// [`array_run`] for elements that write their own lines: the same bytes.
+fn lines_run<T: Line>(items: &[T], run: std::ops::Range<usize>, depth: usize) -> Vec<u8> {
+    let mut v = Vec::with_capacity(run.len() * (T::BYTES + 2 * depth + 4) + 16);
+    push_lines(&mut v, items.len(), run, depth, |i, out| items[i].line(out));
+    v
+}
+
+/// Append the elements `run` of an array of `len` containers that sits `depth` deep, each
+/// written by `line(i, out)`, as [`array_run`] does.
+fn push_lines(v: &mut Vec<u8>, len: usize, run: std::ops::Range<usize>, depth: usize, mut line: impl FnMut(usize, &mut Vec<u8>)) {
+    if len == 0 {
+        v.extend_from_slice(b"[]");
+        return;
+    }
+    let (first, last) = (run.start == 0, run.end == len);
+    v.push(if first { b'[' } else { b',' });
+    for (k, i) in run.enumerate() {
+        if k > 0 {
+            v.push(b',');
+        }
+        push_break(v, depth + 1);
+        line(i, v);
+    }
+    if last {
+        push_break(v, depth);
+        v.push(b']');
+    }
+}
+
+/// A line break and the indent of `level`.
+fn push_break(out: &mut Vec<u8>, level: usize) {
+    out.push(b'\n');
+    out.resize(out.len() + super::pretty::INDENT * level, b' ');
+}
+
+impl Line for crate::trajectory::Waypoint {
+    const BYTES: usize = 330;
+    fn line(&self, out: &mut Vec<u8>) {
+        self.line_at(out, None);
+    }
+}
+
+impl Line for crate::trajectory::Piece {
+    const BYTES: usize = 150;
+    fn line(&self, out: &mut Vec<u8>) {
+        self.line_at(out, None);
+    }
+}
+
+/// A [`Line`] that may end with a `lat_lon` member (the items of [`Located`]).
+trait LocatedLine {
+    fn line_at(&self, out: &mut Vec<u8>, lat_lon: Option<LatLon>);
+}
+
+/// `, "lat_lon": [lat, lon]}` or `}`.
+fn end_located(out: &mut Vec<u8>, lat_lon: Option<LatLon>) {
+    if let Some(ll) = lat_lon {
+        out.extend_from_slice(b", \"lat_lon\": ");
+        push_pair(out, ll.lat, ll.lon);
+    }
+    out.push(b'}');
+}
+
+impl LocatedLine for crate::trajectory::Waypoint {
+    fn line_at(&self, out: &mut Vec<u8>, lat_lon: Option<LatLon>) {
+        let pair = |out: &mut Vec<u8>, p: crate::geom::Vec2| push_pair(out, p.x, p.y);
+        let two = |out: &mut Vec<u8>, [a, b]: [crate::geom::Vec2; 2]| {
+            out.push(b'[');
+            pair(out, a);
+            out.extend_from_slice(b", ");
+            pair(out, b);
+            out.push(b']');
+        };
+        out.extend_from_slice(b"{\"position\": ");
+        pair(out, self.position);
+        out.extend_from_slice(b", \"edge\": ");
+        two(out, self.edge);
+        out.extend_from_slice(b", \"window\": ");
+        two(out, self.window);
+        out.extend_from_slice(b", \"midpoint\": ");
+        pair(out, self.midpoint);
+        out.extend_from_slice(b", \"heading\": ");
+        push_f64(out, self.heading);
+        end_located(out, lat_lon);
+    }
+}
+
+impl LocatedLine for crate::trajectory::Piece {
+    fn line_at(&self, out: &mut Vec<u8>, lat_lon: Option<LatLon>) {
+        use std::io::Write as _;
+        out.extend_from_slice(match self.kind() {
+            crate::trajectory::PieceKind::Line => b"{\"kind\": \"line\", \"start\": ",
+            crate::trajectory::PieceKind::Arc => b"{\"kind\": \"arc\", \"start\": ",
+        });
+        push_pair(out, self.start.x, self.start.y);
+        out.extend_from_slice(b", \"heading\": ");
+        push_f64(out, self.heading);
+        out.extend_from_slice(b", \"length\": ");
+        push_f64(out, self.length);
+        out.extend_from_slice(b", \"curvature\": ");
+        push_f64(out, self.curvature);
+        // The names of constructions are plain ASCII: nothing to escape.
+        let _ = write!(out, ", \"construction\": \"{}\"", self.construction);
+        end_located(out, lat_lon);
+    }
+}
+
+impl Line for [f64; 2] {
+    const BYTES: usize = 40;
+    fn line(&self, out: &mut Vec<u8>) {
+        push_pair(out, self[0], self[1]);
+    }
+}
+
+impl Line for LatLon {
+    const BYTES: usize = 40;
+    fn line(&self, out: &mut Vec<u8>) {
+        push_pair(out, self.lat, self.lon);
+    }
+}
+
+impl Line for [usize; 3] {
+    const BYTES: usize = 20;
+    fn line(&self, out: &mut Vec<u8>) {
+        out.push(b'[');
+        push_uint(out, self[0] as u64);
+        out.extend_from_slice(b", ");
+        push_uint(out, self[1] as u64);
+        out.extend_from_slice(b", ");
+        push_uint(out, self[2] as u64);
+        out.push(b']');
+    }
+}
+
+/// An array of scalars, on one line: `[a, b, c]`.
+fn push_inline<T>(out: &mut Vec<u8>, items: &[T], mut scalar: impl FnMut(&T, &mut Vec<u8>)) {
+    out.push(b'[');
+    for (i, x) in items.iter().enumerate() {
+        if i > 0 {
+            out.extend_from_slice(b", ");
+        }
+        scalar(x, out);
+    }
+    out.push(b']');
+}
+
+fn push_bool(out: &mut Vec<u8>, b: bool) {
+    out.extend_from_slice(if b { b"true" } else { b"false" });
+}
+
+/// A string as serde_json writes it (quoted, escaped).
+fn push_str(out: &mut Vec<u8>, s: &str) {
+    serde_json::to_writer(&mut *out, s).expect("a string serialises");
+}
+
+/// The member `triangulation` (1 deep) in the bytes serde writes for it: its shell through
+/// serde, its arrays written straight.
+fn triangulation_bytes(t: &TriangulationDoc) -> Vec<u8> {
+    let shell = member_bytes(&TriangulationDoc {
+        vertices: Vec::new(),
+        threat_vertex: Vec::new(),
+        triangles: Vec::new(),
+        no_fly: Vec::new(),
+        vertices_lat_lon: t.vertices_lat_lon.as_ref().map(|_| Vec::new()),
+    });
+    let mut out = Vec::with_capacity(shell.len() + 50 * t.vertices.len() + 30 * t.triangles.len());
+    let located = t.vertices_lat_lon.as_deref().unwrap_or(&[]);
+    let keys: &[&str] = if t.vertices_lat_lon.is_some() {
+        &["vertices", "threat_vertex", "triangles", "no_fly", "vertices_lat_lon"]
+    } else {
+        &["vertices", "threat_vertex", "triangles", "no_fly"]
+    };
+    splice(&mut out, &shell, keys, |i, out| match i {
+        0 => push_lines(out, t.vertices.len(), 0..t.vertices.len(), 2, |k, out| t.vertices[k].line(out)),
+        1 => push_inline(out, &t.threat_vertex, |&b, out| push_bool(out, b)),
+        2 => push_lines(out, t.triangles.len(), 0..t.triangles.len(), 2, |k, out| t.triangles[k].line(out)),
+        3 => push_inline(out, &t.no_fly, |&b, out| push_bool(out, b)),
+        _ => push_lines(out, located.len(), 0..located.len(), 2, |k, out| located[k].line(out)),
+    });
+    out
+}
+
+impl Line for PatternDoc {
+    const BYTES: usize = 120;
+    fn line(&self, out: &mut Vec<u8>) {
+        out.extend_from_slice(b"{\"pattern\": ");
+        push_inline(out, &self.pattern, |&c, out| push_uint(out, c as u64));
+        out.extend_from_slice(b", \"targets\": ");
+        match &self.targets {
+            None => out.extend_from_slice(b"null"),
+            Some(t) => push_inline(out, t, |id, out| match id {
+                Some(id) => push_str(out, id),
+                None => out.extend_from_slice(b"null"),
+            }),
+        }
+        out.extend_from_slice(b", \"objective\": ");
+        match self.objective {
+            Some(f) => push_f64(out, f),
+            None => out.extend_from_slice(b"null"),
+        }
+        if let Some(why) = &self.not_computed {
+            out.extend_from_slice(b", \"not_computed\": ");
+            push_str(out, why);
+        }
+        out.push(b'}');
+    }
+}
+
+/// The member `assignment` (1 deep) in the bytes serde writes for it: its shell through serde,
+/// the pattern table written straight (20,000 rows when a budget cuts it short).
+fn assignment_bytes(a: &AssignmentDoc) -> Vec<u8> {
+    let shell = member_bytes(&AssignmentDoc {
+        targets: a.targets.clone(),
+        objective: a.objective,
+        parts: a.parts,
+        solver: a.solver.clone(),
+        unassigned: a.unassigned.clone(),
+        pattern: a.pattern.clone(),
+        patterns: Vec::new(),
+        patterns_note: a.patterns_note.clone(),
+        patterns_missing: a.patterns_missing,
+    });
+    let mut out = Vec::with_capacity(shell.len() + (PatternDoc::BYTES + 8) * a.patterns.len());
+    let n = a.patterns.len();
+    splice(&mut out, &shell, &["patterns"], |_, out| push_lines(out, n, 0..n, 2, |k, out| a.patterns[k].line(out)));
+    out
+}
+
+/// One route of plan.json (an element of `routes`, 1 deep) in the bytes serde writes for it:
+/// its shell (the route with no waypoint and no piece) formatted through serde, its two long
+/// arrays written line by line into the shell's `[]`.
+fn push_route(out: &mut Vec<u8>, r: &RouteDoc<'_>) {
+    let shell = RouteDoc {
+        uav: r.uav,
+        target: r.target,
+        waypoints: r.waypoints.emptied(),
+        trajectory: r.trajectory.emptied(),
+        quality: r.quality,
+        keep_out: r.keep_out,
+    };
+    // As the element it is: `[`, the element on its lines, the closing line.
+    let text = array_run(std::slice::from_ref(&shell), 0..1, 1);
+    let close = text.iter().rposition(|&b| b == b'\n').expect("a closing line");
+    let element = &text[1..close];
+    let (w, t) = (hole(element, "waypoints"), hole(element, "trajectory"));
+    // The element's own line break and indent are the array's, written by push_lines.
+    let element_start = 1 + 2 * super::pretty::INDENT;
+    out.extend_from_slice(&element[element_start..w.start]);
+    let n = r.waypoints.items().len();
+    push_lines(out, n, 0..n, 3, |i, out| r.waypoints.items()[i].line_at(out, r.waypoints.lat_lon(i)));
+    out.extend_from_slice(&element[w.end..t.start]);
+    let n = r.trajectory.items().len();
+    push_lines(out, n, 0..n, 3, |i, out| r.trajectory.items()[i].line_at(out, r.trajectory.lat_lon(i)));
+    out.extend_from_slice(&element[t.end..]);
+}
+
+/// The routes `run` of `routes` (the member `routes`, 1 deep), as [`array_run`] writes them.
+fn routes_run(routes: &[RouteDoc<'_>], run: std::ops::Range<usize>) -> Vec<u8> {
+    let mut v = Vec::new();
+    push_lines(&mut v, routes.len(), run, 1, |i, out| push_route(out, &routes[i]));
+    v
+}
+
+/// `job(0)`, …, `job(n - 1)` on every thread of rayon's pool, each thread taking the next job
+/// not yet taken, so that jobs start in their order (a writer waiting for the first parts gets
+/// them first) and no thread idles while one is left.
+pub fn in_order_on_every_thread(n: usize, job: &(dyn Fn(usize) + Sync)) {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    rayon::broadcast(|_| {
+        loop {
+            let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            if k >= n {
+                break;
+            }
+            job(k);
+        }
+    });
 }
 
 /// `timings` as in FORMATS.md.
@@ -435,10 +951,40 @@ mod tests {
             .expect("loads");
         let generated = crate::generate::generate(&crate::generate::GenerateParams { threats: 300, seed: 2, ..Default::default() })
             .expect("generates");
-        for s in [crate::scenario::paper(), geo, generated] {
-            let p = plan_mission_with(&s, &PlanOptions::default()).expect("plans");
+        // Ids that need escaping, and a pattern table cut short (rows not computed).
+        let mut odd = crate::scenario::paper();
+        odd.uavs[0].id = "U \"one\" \\ \u{e9}\t".into();
+        odd.targets[1].id = "T<2>\n".into();
+        let budget0 = PlanOptions { patterns: crate::assignment::TableOptions::with_budget_s(0.0), ..PlanOptions::default() };
+        let cases = [(crate::scenario::paper(), PlanOptions::default()), (geo, PlanOptions::default()), (generated, PlanOptions::default()), (odd.clone(), PlanOptions::default()), (odd, budget0)];
+        for (s, opts) in cases {
+            let p = plan_mission_with(&s, &opts).expect("plans");
             let (a, b) = (plan_json(&p), to_bytes(&PlanDoc::new(&p)));
             assert!(a == b, "{}: plan_json differs from to_bytes(PlanDoc)", s.name);
+            // The lines written straight are serde's.
+            let g = &PlanDoc::new(&p).graph;
+            for (i, node) in g.nodes.iter().enumerate() {
+                let runs = [lines_run(&g.nodes, i..i + 1, 2), array_run(&g.nodes, i..i + 1, 2)];
+                assert!(runs[0] == runs[1], "{}: node {i}: {:?}", s.name, runs.map(String::from_utf8));
+                let _ = node;
+            }
+            assert_eq!(lines_run(&g.edges, 0..g.edges.len(), 2), array_run(&g.edges, 0..g.edges.len(), 2), "{}: edges", s.name);
+            let doc = PlanDoc::new(&p);
+            assert!(triangulation_bytes(&doc.triangulation) == member_bytes(&doc.triangulation), "{}: triangulation", s.name);
+            if let Some(a) = &doc.assignment {
+                assert!(assignment_bytes(a) == member_bytes(a), "{}: assignment", s.name);
+            }
+            let routes = &PlanDoc::new(&p).routes;
+            for i in 0..routes.len() {
+                let runs = [routes_run(routes, i..i + 1), array_run(routes, i..i + 1, 1)];
+                assert!(runs[0] == runs[1], "{}: route {i}: {:?}", s.name, runs.map(String::from_utf8));
+            }
+            // Runs of one, two and three elements: every array cut at every place.
+            for runs in [[1, 1, 1], [2, 3, 2], [3, 2, 3]] {
+                let doc = PlanJson::with_runs(&p, runs);
+                let cut: Vec<u8> = (0..doc.len()).flat_map(|k| doc.part(k)).collect();
+                assert!(cut == b, "{}: the parts of runs {runs:?} differ from to_bytes(PlanDoc)", s.name);
+            }
         }
     }
 }

@@ -19,13 +19,31 @@ pub mod wpl;
 use std::io::Write;
 use std::path::Path;
 
-/// Write `bytes` to `path` atomically: a temporary file beside it, flushed, then renamed.
+/// Whether outputs are synced to the disk before they are renamed into place ([`sync_outputs`]).
+static SYNC: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Make every output written from now on durable before it is renamed into place (`fsync`),
+/// or not (the default). Either way a file appears whole or not at all to every program that
+/// reads it while the machine runs, and a failed run never leaves a partial file; what `fsync`
+/// adds is that a power cut just after a run cannot leave a renamed file without its bytes.
+/// The price is waiting for the disk: at 20,000 threats the `plan` process writes 32 MB, and
+/// syncing them took 30–50 ms more than writing them on the machine of the README's figures.
+pub fn sync_outputs(on: bool) {
+    SYNC.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
+fn syncing() -> bool {
+    SYNC.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Write `bytes` to `path` atomically: a temporary file beside it, then renamed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     staged(path, bytes)?.persist(path).map_err(|e| e.error)?;
     Ok(())
 }
 
-/// `bytes` in a temporary file beside `path`, synced to the disk, not yet renamed into place.
+/// `bytes` in a temporary file beside `path` (synced when [`sync_outputs`] says so), not yet
+/// renamed into place.
 fn staged(path: &Path, bytes: &[u8]) -> std::io::Result<tempfile::NamedTempFile> {
     let mut file = StagedFile::new(path)?;
     file.write(bytes)?;
@@ -33,10 +51,13 @@ fn staged(path: &Path, bytes: &[u8]) -> std::io::Result<tempfile::NamedTempFile>
 }
 
 /// A temporary file beside its destination being written: its bytes go to the disk as they
-/// come ([`start_writeback`]), and [`StagedFile::finish`] syncs it.
+/// come ([`start_writeback`]), and [`StagedFile::finish`] syncs it when [`sync_outputs`] says
+/// so.
 struct StagedFile {
     tmp: tempfile::NamedTempFile,
     written: usize,
+    /// Bytes whose writeback has been started (a multiple of [`WRITEBACK_CHUNK`]).
+    started: usize,
 }
 
 impl StagedFile {
@@ -46,19 +67,25 @@ impl StagedFile {
             _ => Path::new("."),
         };
         let tmp = tempfile::Builder::new().prefix(".uavcoop-").suffix(".tmp").tempfile_in(dir)?;
-        Ok(StagedFile { tmp, written: 0 })
+        Ok(StagedFile { tmp, written: 0, started: 0 })
     }
 
+    /// Append `bytes`, and start the writeback of every whole [`WRITEBACK_CHUNK`] now written:
+    /// whole chunks only, so that no page is sent to the disk while it is still being filled
+    /// (a streamed file comes in parts as small as a few bytes).
     fn write(&mut self, bytes: &[u8]) -> std::io::Result<()> {
-        for chunk in bytes.chunks(WRITEBACK_CHUNK) {
-            self.tmp.write_all(chunk)?;
-            start_writeback(self.tmp.as_file(), self.written, chunk.len());
-            self.written += chunk.len();
+        self.tmp.write_all(bytes)?;
+        self.written += bytes.len();
+        let whole = self.written - self.written % WRITEBACK_CHUNK;
+        if whole > self.started {
+            start_writeback(self.tmp.as_file(), self.started, whole - self.started);
+            self.started = whole;
         }
         Ok(())
     }
 
-    /// The file with its final permissions, synced to the disk, not yet renamed into place.
+    /// The file with its final permissions (synced to the disk when [`sync_outputs`] says so),
+    /// not yet renamed into place.
     fn finish(self) -> std::io::Result<tempfile::NamedTempFile> {
         // Temporary files are created 0600; outputs are ordinary files (0644 before the umask).
         #[cfg(unix)]
@@ -66,7 +93,9 @@ impl StagedFile {
             use std::os::unix::fs::PermissionsExt;
             self.tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644))?;
         }
-        self.tmp.as_file().sync_all()?;
+        if syncing() {
+            self.tmp.as_file().sync_all()?;
+        }
         Ok(self.tmp)
     }
 }
@@ -76,10 +105,10 @@ const WRITEBACK_CHUNK: usize = 1 << 21;
 
 /// Ask the kernel to start writing `len` bytes at `offset` of `file` to the disk now, without
 /// waiting (Linux `sync_file_range(SYNC_FILE_RANGE_WRITE)`), so that the final `fsync` finds
-/// most of a large file already on its way and waits for little more than the last chunk: at
-/// 20,000 threats plan.json's sync took 50–60 ms after its 24 MB were written, and the figures
-/// were rendered by then. Elsewhere, and on any error, nothing: the `fsync` still makes the file
-/// durable.
+/// most of a large file already on its way and waits for little more than the last chunk (at
+/// 20,000 threats plan.json's sync took 50–60 ms after its 24 MB were written), and a rename
+/// that replaces a file on ext4, which flushes the new one, finds little to flush. Elsewhere,
+/// and on any error, nothing: the `fsync` still makes the file durable.
 fn start_writeback(file: &std::fs::File, offset: usize, len: usize) {
     #[cfg(target_os = "linux")]
     {
@@ -96,9 +125,9 @@ fn start_writeback(file: &std::fs::File, offset: usize, len: usize) {
 /// Write several files atomically each, only after all of them have been produced in memory.
 /// Creates `dir`, and the subdirectories that names like `qgc/U1.plan` need.
 ///
-/// Every file is staged (written to its temporary file and synced) in parallel, so the disk
-/// syncs overlap; the renames follow only once all are staged, so a failure leaves none of the
-/// files new (the temporary files are removed).
+/// Every file is staged (written to its temporary file, synced when [`sync_outputs`] says so)
+/// in parallel, so the disk syncs overlap; the renames follow only once all are staged, so a
+/// failure leaves none of the files new (the temporary files are removed).
 pub fn write_all(dir: &Path, files: &[(String, Vec<u8>)]) -> std::io::Result<()> {
     use rayon::prelude::*;
     let staging = Staging::new(dir)?;
@@ -107,7 +136,7 @@ pub fn write_all(dir: &Path, files: &[(String, Vec<u8>)]) -> std::io::Result<()>
 }
 
 /// Output files staged as soon as each is produced, while others are still being made: each is
-/// written to a temporary file beside its place and synced, and [`Staging::commit`] renames
+/// written to a temporary file beside its place (and synced), and [`Staging::commit`] renames
 /// them all into place once every one is staged. Dropped without a commit (a failure on the
 /// way), it removes its temporary files and no output file is new.
 pub struct Staging {

@@ -30,7 +30,7 @@ use std::io::{self, Write};
 /// rest in further writes.
 const MAX_LEVELS: usize = 32;
 /// Spaces per indent level (serde_json's default).
-const INDENT: usize = 2;
+pub(super) const INDENT: usize = 2;
 /// `\n` followed by `MAX_LEVELS` indents.
 const BREAK: [u8; 1 + INDENT * MAX_LEVELS] = {
     let mut b = [b' '; 1 + INDENT * MAX_LEVELS];

@@ -39,18 +39,23 @@ pub use writer::well_formed;
 
 use crate::{decide::MissionPlan, sim::SimResult};
 
-/// The figures of a t = 0 plan as the CLI writes them, `(file name, SVG)`: paper Figs. 2, 3, 8,
-/// 9 and 10, rendered in parallel, in this fixed order.
+/// A figure of a t = 0 plan: its file name and how it is drawn.
+pub type PlanFigure = (&'static str, fn(&MissionPlan, &FigureOptions) -> String);
+
+/// The figures of a t = 0 plan as the CLI writes them: paper Figs. 2, 3, 8, 9 and 10, in this
+/// fixed order.
+pub const PLAN_FIGURES: [PlanFigure; 5] = [
+    ("fig2-triangulation.svg", fig2_triangulation),
+    ("fig3-graph.svg", fig3_graph),
+    ("fig8-scenario.svg", fig8_scenario),
+    ("fig9-objective.svg", fig9_objective),
+    ("fig10-trajectories.svg", fig10_trajectories),
+];
+
+/// [`PLAN_FIGURES`] rendered in parallel, `(file name, SVG)`, in their order.
 pub fn plan_figures(p: &MissionPlan, o: &FigureOptions) -> Vec<(&'static str, String)> {
     use rayon::prelude::*;
-    let figures: [(&'static str, fn(&MissionPlan, &FigureOptions) -> String); 5] = [
-        ("fig2-triangulation.svg", fig2_triangulation),
-        ("fig3-graph.svg", fig3_graph),
-        ("fig8-scenario.svg", fig8_scenario),
-        ("fig9-objective.svg", fig9_objective),
-        ("fig10-trajectories.svg", fig10_trajectories),
-    ];
-    figures.par_iter().map(|&(name, draw)| (name, draw(p, o))).collect()
+    PLAN_FIGURES.par_iter().map(|&(name, draw)| (name, draw(p, o))).collect()
 }
 
 /// The figure of a simulation as the CLI writes it, `(file name, SVG)`: paper Fig. 11.
