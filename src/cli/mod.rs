@@ -604,6 +604,9 @@ pub(crate) fn stage_plan_files(plan: &MissionPlan, o: &FigureOptions, staging: &
     let join = |h: Staged<'_>| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
     let figures = svg::PLAN_FIGURES;
     let n = json::PlanJson::count(plan);
+    // Made by the Doc job; a part job that comes first waits for it. Its making uses rayon, but
+    // no job it could run while it waits asks for the document (the queue's jobs are not
+    // rayon tasks), so the wait cannot come back to itself.
     let doc = std::sync::OnceLock::new();
     let doc = || doc.get_or_init(|| json::PlanJson::new(plan));
     std::thread::scope(|scope| -> std::io::Result<_> {
@@ -611,7 +614,7 @@ pub(crate) fn stage_plan_files(plan: &MissionPlan, o: &FigureOptions, staging: &
         let json_staged = scope.spawn(move || staging.stage_stream("plan.json", n, received));
         let figures_staged = std::sync::Mutex::new(Vec::new());
         let jobs = staging_jobs(n);
-        json::in_order_on_every_thread(jobs.len(), &|k| match jobs[k] {
+        in_order_on_every_thread(jobs.len(), &|k| match jobs[k] {
             StagingJob::Doc => {
                 doc();
             }
@@ -653,6 +656,22 @@ mod staging_tests {
             assert!(jobs.iter().position(|j| matches!(j, StagingJob::Part(_))).expect("parts") > doc);
         }
     }
+}
+
+/// `job(0)`, …, `job(n - 1)` on every thread of rayon's pool, each thread taking the next job
+/// not yet taken, so that jobs start in their order (a writer waiting for the first parts gets
+/// them first) and no thread idles while one is left.
+fn in_order_on_every_thread(n: usize, job: &(dyn Fn(usize) + Sync)) {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    rayon::broadcast(|_| {
+        loop {
+            let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            if k >= n {
+                break;
+            }
+            job(k);
+        }
+    });
 }
 
 /// A job of [`stage_plan_files`].

@@ -735,21 +735,6 @@ fn routes_run(routes: &[RouteDoc<'_>], run: std::ops::Range<usize>) -> Vec<u8> {
     v
 }
 
-/// `job(0)`, …, `job(n - 1)` on every thread of rayon's pool, each thread taking the next job
-/// not yet taken, so that jobs start in their order (a writer waiting for the first parts gets
-/// them first) and no thread idles while one is left.
-pub fn in_order_on_every_thread(n: usize, job: &(dyn Fn(usize) + Sync)) {
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    rayon::broadcast(|_| {
-        loop {
-            let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            if k >= n {
-                break;
-            }
-            job(k);
-        }
-    });
-}
 
 /// `timings` as in FORMATS.md.
 pub type TimingsDoc = Timings;
