@@ -947,19 +947,18 @@ mod tests {
             let (a, b) = (plan_json(&p), to_bytes(&PlanDoc::new(&p)));
             assert!(a == b, "{}: plan_json differs from to_bytes(PlanDoc)", s.name);
             // The lines written straight are serde's.
-            let g = &PlanDoc::new(&p).graph;
-            for (i, node) in g.nodes.iter().enumerate() {
+            let doc = PlanDoc::new(&p);
+            let g = &doc.graph;
+            for i in 0..g.nodes.len() {
                 let runs = [lines_run(&g.nodes, i..i + 1, 2), array_run(&g.nodes, i..i + 1, 2)];
                 assert!(runs[0] == runs[1], "{}: node {i}: {:?}", s.name, runs.map(String::from_utf8));
-                let _ = node;
             }
             assert_eq!(lines_run(&g.edges, 0..g.edges.len(), 2), array_run(&g.edges, 0..g.edges.len(), 2), "{}: edges", s.name);
-            let doc = PlanDoc::new(&p);
             assert!(triangulation_bytes(&doc.triangulation) == member_bytes(&doc.triangulation), "{}: triangulation", s.name);
             if let Some(a) = &doc.assignment {
                 assert!(assignment_bytes(a) == member_bytes(a), "{}: assignment", s.name);
             }
-            let routes = &PlanDoc::new(&p).routes;
+            let routes = &doc.routes;
             for i in 0..routes.len() {
                 let runs = [routes_run(routes, i..i + 1), array_run(routes, i..i + 1, 1)];
                 assert!(runs[0] == runs[1], "{}: route {i}: {:?}", s.name, runs.map(String::from_utf8));
