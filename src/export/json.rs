@@ -390,11 +390,11 @@ fn array_run<T: Serialize>(items: &[T], run: std::ops::Range<usize>, depth: usiz
     v
 }
 
-/// An element of the long arrays of plan.json (the graph's nodes and edges) that writes its
-/// line itself: the bytes serde_json writes for it in the layout of [`super::pretty`], without
-/// the cost of serde's generic path (at 20,000 threats the graph is half of plan.json's 24 MB
-/// and took 45 ms to format through serde; written straight, a third of that). Tested against
-/// the serde path.
+/// An element of the long arrays of plan.json (graph nodes and edges, triangulation vertices
+/// and triangles, pattern rows) that writes its line itself: the bytes serde_json writes for it
+/// in the layout of [`super::pretty`], without the cost of serde's generic path (at 20,000
+/// threats the graph is half of plan.json's 24 MB and took 45 ms to format through serde;
+/// written straight, a third of that). Tested against the serde path.
 trait Line {
     /// Append this element's one-line form to `out`.
     fn line(&self, out: &mut Vec<u8>);
@@ -418,11 +418,7 @@ fn push_uint(out: &mut Vec<u8>, v: u64) {
 
 /// `[a, b]`, an array of two numbers on its line.
 fn push_pair(out: &mut Vec<u8>, a: f64, b: f64) {
-    out.push(b'[');
-    push_f64(out, a);
-    out.extend_from_slice(b", ");
-    push_f64(out, b);
-    out.push(b']');
+    push_inline(out, &[a, b], |&x, out| push_f64(out, x));
 }
 
 impl Line for NodeDoc {
@@ -440,22 +436,15 @@ impl Line for NodeDoc {
             out.extend_from_slice(b", \"j\": ");
             push_f64(out, j);
         }
-        if let Some([a, b]) = self.edge {
-            out.extend_from_slice(b", \"edge\": [");
-            push_uint(out, a as u64);
-            out.extend_from_slice(b", ");
-            push_uint(out, b as u64);
-            out.push(b']');
+        if let Some(edge) = self.edge {
+            out.extend_from_slice(b", \"edge\": ");
+            push_inline(out, &edge, |&v, out| push_uint(out, v as u64));
         }
         if let Some(i) = self.index {
             out.extend_from_slice(b", \"index\": ");
             push_uint(out, i as u64);
         }
-        if let Some(ll) = self.lat_lon {
-            out.extend_from_slice(b", \"lat_lon\": ");
-            push_pair(out, ll.lat, ll.lon);
-        }
-        out.push(b'}');
+        end_located(out, self.lat_lon);
     }
 }
 
@@ -507,26 +496,12 @@ fn push_break(out: &mut Vec<u8>, level: usize) {
     out.resize(out.len() + super::pretty::INDENT * level, b' ');
 }
 
-impl Line for crate::trajectory::Waypoint {
-    const BYTES: usize = 330;
-    fn line(&self, out: &mut Vec<u8>) {
-        self.line_at(out, None);
-    }
-}
-
-impl Line for crate::trajectory::Piece {
-    const BYTES: usize = 150;
-    fn line(&self, out: &mut Vec<u8>) {
-        self.line_at(out, None);
-    }
-}
-
-/// A [`Line`] that may end with a `lat_lon` member (the items of [`Located`]).
+/// An element's line that may end with a `lat_lon` member (the items of [`Located`]).
 trait LocatedLine {
     fn line_at(&self, out: &mut Vec<u8>, lat_lon: Option<LatLon>);
 }
 
-/// `, "lat_lon": [lat, lon]}` or `}`.
+/// The end of an element's line: `, "lat_lon": [lat, lon]}`, or `}` without one.
 fn end_located(out: &mut Vec<u8>, lat_lon: Option<LatLon>) {
     if let Some(ll) = lat_lon {
         out.extend_from_slice(b", \"lat_lon\": ");
@@ -538,13 +513,7 @@ fn end_located(out: &mut Vec<u8>, lat_lon: Option<LatLon>) {
 impl LocatedLine for crate::trajectory::Waypoint {
     fn line_at(&self, out: &mut Vec<u8>, lat_lon: Option<LatLon>) {
         let pair = |out: &mut Vec<u8>, p: crate::geom::Vec2| push_pair(out, p.x, p.y);
-        let two = |out: &mut Vec<u8>, [a, b]: [crate::geom::Vec2; 2]| {
-            out.push(b'[');
-            pair(out, a);
-            out.extend_from_slice(b", ");
-            pair(out, b);
-            out.push(b']');
-        };
+        let two = |out: &mut Vec<u8>, ends: [crate::geom::Vec2; 2]| push_inline(out, &ends, |&p, out| pair(out, p));
         out.extend_from_slice(b"{\"position\": ");
         pair(out, self.position);
         out.extend_from_slice(b", \"edge\": ");
@@ -596,13 +565,7 @@ impl Line for LatLon {
 impl Line for [usize; 3] {
     const BYTES: usize = 20;
     fn line(&self, out: &mut Vec<u8>) {
-        out.push(b'[');
-        push_uint(out, self[0] as u64);
-        out.extend_from_slice(b", ");
-        push_uint(out, self[1] as u64);
-        out.extend_from_slice(b", ");
-        push_uint(out, self[2] as u64);
-        out.push(b']');
+        push_inline(out, self, |&v, out| push_uint(out, v as u64));
     }
 }
 
@@ -715,17 +678,18 @@ fn push_route(out: &mut Vec<u8>, r: &RouteDoc<'_>) {
     // As the element it is: `[`, the element on its lines, the closing line.
     let text = array_run(std::slice::from_ref(&shell), 0..1, 1);
     let close = text.iter().rposition(|&b| b == b'\n').expect("a closing line");
-    let element = &text[1..close];
-    let (w, t) = (hole(element, "waypoints"), hole(element, "trajectory"));
     // The element's own line break and indent are the array's, written by push_lines.
-    let element_start = 1 + 2 * super::pretty::INDENT;
-    out.extend_from_slice(&element[element_start..w.start]);
-    let n = r.waypoints.items().len();
-    push_lines(out, n, 0..n, 3, |i, out| r.waypoints.items()[i].line_at(out, r.waypoints.lat_lon(i)));
-    out.extend_from_slice(&element[w.end..t.start]);
-    let n = r.trajectory.items().len();
-    push_lines(out, n, 0..n, 3, |i, out| r.trajectory.items()[i].line_at(out, r.trajectory.lat_lon(i)));
-    out.extend_from_slice(&element[t.end..]);
+    let element = &text[1 + 1 + 2 * super::pretty::INDENT..close];
+    splice(out, element, &["waypoints", "trajectory"], |i, out| match i {
+        0 => push_located_lines(out, &r.waypoints),
+        _ => push_located_lines(out, &r.trajectory),
+    });
+}
+
+/// The items of `items` (an array 3 deep, in a route) on their lines, each with its `lat_lon`.
+fn push_located_lines<T: LocatedLine>(out: &mut Vec<u8>, items: &Located<'_, T>) {
+    let n = items.items().len();
+    push_lines(out, n, 0..n, 3, |i, out| items.items()[i].line_at(out, items.lat_lon(i)));
 }
 
 /// The routes `run` of `routes` (the member `routes`, 1 deep), as [`array_run`] writes them.

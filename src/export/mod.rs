@@ -136,9 +136,9 @@ pub fn write_all(dir: &Path, files: &[(String, Vec<u8>)]) -> std::io::Result<()>
 }
 
 /// Output files staged as soon as each is produced, while others are still being made: each is
-/// written to a temporary file beside its place (and synced), and [`Staging::commit`] renames
-/// them all into place once every one is staged. Dropped without a commit (a failure on the
-/// way), it removes its temporary files and no output file is new.
+/// written to a temporary file beside its place (synced when [`sync_outputs`] says so), and
+/// [`Staging::commit`] renames them all into place once every one is staged. Dropped without a
+/// commit (a failure on the way), it removes its temporary files and no output file is new.
 pub struct Staging {
     dir: std::path::PathBuf,
     staged: std::sync::Mutex<Vec<(std::path::PathBuf, tempfile::NamedTempFile)>>,
