@@ -333,6 +333,20 @@ pub fn hilbert_key(x: u32, y: u32) -> u64 {
     d
 }
 
+/// Ask the CPU to start loading the cache line holding `p`: a hint for memory a hot loop will
+/// read soon (a search's frontier). No effect on any result; no-op off x86-64.
+#[inline(always)]
+pub fn prefetch<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults, whatever the address, and changes no memory; `p` is not
+    // dereferenced.
+    unsafe {
+        core::arch::x86_64::_mm_prefetch::<{ core::arch::x86_64::_MM_HINT_T0 }>(p.cast())
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -380,3 +394,4 @@ mod tests {
         assert_eq!(back, v);
     }
 }
+

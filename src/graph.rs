@@ -479,6 +479,21 @@ impl Graph {
         &self.adjacency[a..b]
     }
 
+    /// Ask the CPU to start loading node `n`'s adjacency into cache: a search calls this when it
+    /// puts `n` on its frontier, so that the adjacency is near by the time `n` is settled. A
+    /// label-setting search settles nodes in order of distance, which scatters them over the
+    /// node numbering however the nodes are ordered; without this, reading the adjacency of the
+    /// node just settled was a cache miss most of the time (two thirds of a search's time at
+    /// 1,000,000 threats). A hint only: no effect on any result.
+    #[inline(always)]
+    pub fn prefetch_neighbours(&self, n: u32) {
+        if let (Some(&a), Some(&b)) = (self.offsets.get(n as usize), self.offsets.get(n as usize + 1)) {
+            // Both ends: a list of a few 16-byte entries may straddle two cache lines.
+            crate::geom::prefetch(self.adjacency.as_ptr().wrapping_add(a as usize));
+            crate::geom::prefetch(self.adjacency.as_ptr().wrapping_add((b as usize).saturating_sub(1)));
+        }
+    }
+
     /// The triangulation edge of midpoint node `n`.
     pub fn midpoint_edge(&self, n: u32) -> usize {
         self.midpoint_edge[n as usize] as usize

@@ -165,6 +165,7 @@ fn run(g: &Graph, ws: &mut Workspace, source: u32, goals: &[u32], h: impl Fn(u32
                 }
                 *slot = nd;
                 ws.pred[m as usize] = node;
+                g.prefetch_neighbours(m);
                 ws.heap.push(Entry { dist: nd, key: nd + h(m), node: m });
             }
         }
