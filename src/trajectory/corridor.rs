@@ -451,7 +451,7 @@ impl Builder<'_> {
         let windows = &self.windows[skipped.clone()];
         let (hash, key) = memo::key(a, b, self.target, self.r_min, self.window_hashes.run(skipped.clone()));
         let mut guard = self.memo.borrow_mut();
-        let LegMemo { entries, crossings: pool, windows: kept_windows, generation, hits } = &mut **guard;
+        let LegMemo { entries, slots, crossings: pool, windows: kept_windows, generation, hits } = &mut **guard;
         let generation = *generation;
         let evaluate = || {
             LEGS_EVALUATED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -465,6 +465,7 @@ impl Builder<'_> {
             );
             memo::Entry {
                 key,
+                hash,
                 length: seg.length(),
                 seg,
                 tested: None,
@@ -475,10 +476,10 @@ impl Builder<'_> {
             }
         };
         let mut collided;
-        let entry: &mut memo::Entry = match entries.entry(hash) {
-            Slot::Occupied(o) if memo::same_leg(kept_windows, self.windows, generation, o.get(), &key, skipped.clone()) => {
+        let entry: &mut memo::Entry = match slots.entry(hash) {
+            Slot::Occupied(o) if memo::same_leg(kept_windows, self.windows, generation, &entries[*o.get() as usize], &key, skipped.clone()) => {
                 *hits += 1;
-                let e = o.into_mut();
+                let e = &mut entries[*o.get() as usize];
                 // Its windows are now this construction's run (what `retain_last` keeps).
                 e.used = generation;
                 e.windows_at = skipped.start as u32;
@@ -489,7 +490,11 @@ impl Builder<'_> {
                 collided = evaluate();
                 &mut collided
             }
-            Slot::Vacant(v) => v.insert(evaluate()),
+            Slot::Vacant(v) => {
+                v.insert(entries.len() as u32);
+                entries.push(evaluate());
+                entries.last_mut().expect("just pushed")
+            }
         };
         if !(Cost { keep_out: base.keep_out, length: base.length + entry.length }).less(bound) {
             return None;

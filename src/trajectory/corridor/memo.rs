@@ -96,6 +96,8 @@ impl WindowHashes {
 pub(super) struct Entry {
     /// The full key (the map is keyed by its hash).
     pub key: Key,
+    /// The key's hash (its slot in [`LegMemo::slots`]).
+    pub hash: u64,
     pub seg: Segment,
     /// The segment's length (m).
     pub length: f64,
@@ -114,8 +116,14 @@ pub(super) struct Entry {
 /// decision to the next for one UAV (see the module docs). Answers are exact either way.
 #[derive(Clone, Debug, Default)]
 pub struct LegMemo {
-    /// Keyed by the hash of the [`Key`] (hashed once more by the identity hasher).
-    pub(super) entries: HashMap<u64, Entry, BuildHasherDefault<IdentityHasher>>,
+    /// The legs, in the order they were first asked for.
+    pub(super) entries: Vec<Entry>,
+    /// Per hash of a [`Key`] (hashed once more by the identity hasher): its leg in `entries`.
+    /// The legs live apart from the table so that growing it moves 12-byte slots, not the
+    /// legs (a few hundred bytes each): a table of legs grown by doubling moved them eight
+    /// times and faulted in fresh pages each time, a quarter of the legs' lookups in a plan,
+    /// while a vector of them grows in place.
+    pub(super) slots: HashMap<u64, u32, BuildHasherDefault<IdentityHasher>>,
     /// Crossing arc lengths of the tested legs, each leg's run contiguous.
     pub(super) crossings: Vec<f64>,
     /// The windows of the last construction, where the kept entries' skipped windows are.
@@ -180,16 +188,18 @@ impl LegMemo {
     /// the crossing runs when the dropped ones are most of them.
     pub(super) fn retain_last(&mut self, windows: Vec<[Vec2; 2]>) {
         let generation = self.generation;
-        self.entries.retain(|_, e| e.used == generation);
+        self.entries.retain(|e| e.used == generation);
+        self.slots.clear();
+        self.slots.extend(self.entries.iter().enumerate().map(|(i, e)| (e.hash, i as u32)));
         self.windows = windows;
         // The crossing runs of the dropped legs are compacted away only once they are most of
         // the pool (a replan keeps most legs: copying the pool every time cost more).
-        let live: usize = self.entries.values().map(|e| if let Some(Some((_, _, n, _))) = e.tested { n } else { 0 }).sum();
+        let live: usize = self.entries.iter().map(|e| if let Some(Some((_, _, n, _))) = e.tested { n } else { 0 }).sum();
         if self.crossings.len() <= 2 * live + 4096 {
             return;
         }
         let old_c = std::mem::take(&mut self.crossings);
-        for e in self.entries.values_mut() {
+        for e in &mut self.entries {
             if let Some(Some((cost, at, n, complete))) = e.tested {
                 let moved = self.crossings.len();
                 self.crossings.extend_from_slice(&old_c[at..at + n]);
@@ -211,7 +221,7 @@ impl LegMemo {
         let union = changed.iter().fold([f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY], |u, c| {
             [u[0].min(c[0]), u[1].min(c[1]), u[2].max(c[2]), u[3].max(c[3])]
         });
-        for e in self.entries.values_mut() {
+        for e in &mut self.entries {
             if e.tested.is_some() && boxes_meet(&union, &e.bbox) && changed.iter().any(|c| boxes_meet(c, &e.bbox)) {
                 e.tested = None;
             }
