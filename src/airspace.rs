@@ -20,9 +20,37 @@ use crate::triangulation::Triangulation;
 /// Most grid cells of a [`NoFlyIndex`], whatever the number of triangles.
 pub const MAX_CELLS: usize = 1 << 20;
 
+/// Changes since an index's base was built (entries gone from it plus extra triangles) past
+/// this many, or past a quarter of the base (at least 16), make the next index a fresh build
+/// instead of a patch ([`NoFlyIndex::patched`]).
+const PATCH_MAX: usize = 4096;
+
+/// A no-fly triangle as indexed: its triangle index, vertices ([`canonical`]) and box.
+type Indexed = (usize, [Vec2; 3], [f64; 4]);
+
 /// The no-fly triangles of one decision, bucketed in a uniform grid.
+///
+/// After a pop-up only the triangles around it change, so an index is a shared `base` grid
+/// less the entries `gone` from it plus a small grid of the `extra` triangles no-fly since
+/// ([`NoFlyIndex::patched`]): the next decision's index costs the changes, not a copy of every
+/// no-fly triangle (8 ms of a pop-up's 40–60 ms to new trajectories at 100,000 threats). A
+/// query sums the same triangles either way, in an order that depends on the triangles alone,
+/// so a patched index answers what a fresh one would, bit for bit.
 #[derive(Clone, Debug)]
 pub struct NoFlyIndex {
+    base: std::sync::Arc<Grid>,
+    /// Per entry of `base.triangles` (bits, 64 a word; empty when none is): whether it is no
+    /// longer no-fly, or no longer this triangle.
+    gone: Vec<u64>,
+    gone_count: usize,
+    /// No-fly triangles not in `base`, in triangle-index order.
+    extra: Grid,
+    region: RectAirspace,
+}
+
+/// Triangles in a uniform grid over the region (one [`NoFlyIndex`] layer).
+#[derive(Clone, Debug)]
+struct Grid {
     min: Vec2,
     cell: f64,
     nx: usize,
@@ -30,15 +58,15 @@ pub struct NoFlyIndex {
     /// CSR: cell `c` holds `items[offsets[c]..offsets[c + 1]]`.
     offsets: Vec<u32>,
     items: Vec<u32>,
-    /// Per no-fly triangle (in `items`' numbering): its triangle index, vertices and box.
-    triangles: Vec<(usize, [Vec2; 3], [f64; 4])>,
-    /// Per no-fly triangle: the cell of its box's lower-left corner (x, y), for counting a
-    /// triangle that spans several cells once.
+    /// Per triangle (in `items`' numbering, in triangle-index order): its triangle index,
+    /// vertices and box.
+    triangles: Vec<Indexed>,
+    /// Per triangle: the cell of its box's lower-left corner (x, y), for counting a triangle
+    /// that spans several cells once.
     first_cell: Vec<(u32, u32)>,
-    /// Per no-fly triangle: its vertex indices (stable across insertions), so that the next
-    /// index of the same triangulation copies the positions of the triangles it shares.
+    /// Per triangle: its vertex indices (stable across insertions), so that the next index of
+    /// the same triangulation copies the positions of the triangles it shares.
     verts: Vec<[usize; 3]>,
-    region: RectAirspace,
 }
 
 /// A [`NoFlyIndex`] kept between decisions with the state it indexed (`K`, identifying the
@@ -58,6 +86,19 @@ impl<K: PartialEq> KeptNoFlyIndex<K> {
     /// The index of `no_fly` over `tri` in `region`, in state `state`: the kept one when it
     /// was built in the same state and region.
     pub(crate) fn get(&mut self, state: K, tri: &Triangulation, no_fly: &[bool], region: &Region) -> std::sync::Arc<NoFlyIndex> {
+        self.get_patched(state, tri, no_fly, region, None)
+    }
+
+    /// [`KeptNoFlyIndex::get`], given `changed`: every triangle whose flag or vertices may
+    /// differ from the kept index's state (see [`NoFlyIndex::patched`]), when the caller knows.
+    pub(crate) fn get_patched(
+        &mut self,
+        state: K,
+        tri: &Triangulation,
+        no_fly: &[bool],
+        region: &Region,
+        changed: Option<&[usize]>,
+    ) -> std::sync::Arc<NoFlyIndex> {
         let bits = [region.min.x, region.min.y, region.max.x, region.max.y].map(f64::to_bits);
         if let Some((k, b, index)) = &self.kept
             && *k == state
@@ -66,7 +107,10 @@ impl<K: PartialEq> KeptNoFlyIndex<K> {
             return index.clone();
         }
         let previous = self.kept.as_ref().filter(|(_, b, _)| *b == bits).map(|(_, _, i)| &**i);
-        let index = std::sync::Arc::new(NoFlyIndex::with_previous(tri, no_fly, region, previous));
+        let index = std::sync::Arc::new(match (previous, changed) {
+            (Some(p), Some(c)) => NoFlyIndex::patched(tri, no_fly, region, p, c),
+            _ => NoFlyIndex::with_previous(tri, no_fly, region, previous),
+        });
         self.kept = Some((state, bits, index.clone()));
         index
     }
@@ -109,38 +153,57 @@ pub fn triangle_bits(v: &[Vec2; 3]) -> [(u64, u64); 3] {
 }
 
 /// Boxes of the triangles no-fly in exactly one of `a` and `b` (compared by their vertices):
-/// where a keep-out length may differ between the two decisions (`O(f)` for `f` triangles).
+/// where a keep-out length may differ between the two decisions (`O(f)` for `f` triangles, or
+/// the changes alone when both share a base: [`NoFlyIndex::patched`]).
 pub fn changed_boxes(a: &NoFlyIndex, b: &NoFlyIndex) -> Vec<[f64; 4]> {
     use std::collections::HashSet;
     let key = triangle_bits;
-    // Both lists are in triangle-index order, and an insertion renumbers few triangles: a merge
-    // by index pairs off the unchanged ones; the rest are compared by their vertices.
-    let (mut i, mut j) = (0, 0);
-    let (mut only_a, mut only_b) = (Vec::new(), Vec::new());
-    let (ta, tb) = (&a.triangles, &b.triangles);
-    while i < ta.len() || j < tb.len() {
-        match (ta.get(i), tb.get(j)) {
-            (Some(x), Some(y)) if x.0 == y.0 => {
-                if key(&x.1) != key(&y.1) {
-                    only_a.push(x);
-                    only_b.push(y);
+    let (mut only_a, mut only_b): (Vec<&Indexed>, Vec<&Indexed>) = (Vec::new(), Vec::new());
+    if std::sync::Arc::ptr_eq(&a.base, &b.base) {
+        // The base entries gone from one but not the other, and both extras.
+        let words = a.base.triangles.len().div_ceil(64);
+        let word = |g: &[u64], w: usize| g.get(w).copied().unwrap_or(0);
+        for w in 0..words {
+            let (ga, gb) = (word(&a.gone, w), word(&b.gone, w));
+            let mut diff = ga ^ gb;
+            while diff != 0 {
+                let bit = diff.trailing_zeros() as usize;
+                diff &= diff - 1;
+                let e = &a.base.triangles[64 * w + bit];
+                if gb >> bit & 1 == 1 { only_a.push(e) } else { only_b.push(e) }
+            }
+        }
+        only_a.extend(&a.extra.triangles);
+        only_b.extend(&b.extra.triangles);
+    } else {
+        // Both lists are in triangle-index order, and an insertion renumbers few triangles: a
+        // merge by index pairs off the unchanged ones; the rest are compared by their vertices.
+        let (ta, tb) = (a.live_with_verts(), b.live_with_verts());
+        let (mut i, mut j) = (0, 0);
+        while i < ta.len() || j < tb.len() {
+            match (ta.get(i).map(|e| e.0), tb.get(j).map(|e| e.0)) {
+                (Some(x), Some(y)) if x.0 == y.0 => {
+                    if key(&x.1) != key(&y.1) {
+                        only_a.push(x);
+                        only_b.push(y);
+                    }
+                    i += 1;
+                    j += 1;
                 }
-                i += 1;
-                j += 1;
+                (Some(x), Some(y)) if x.0 < y.0 => {
+                    only_a.push(x);
+                    i += 1;
+                }
+                (Some(x), None) => {
+                    only_a.push(x);
+                    i += 1;
+                }
+                (_, Some(y)) => {
+                    only_b.push(y);
+                    j += 1;
+                }
+                (None, None) => break,
             }
-            (Some(x), Some(y)) if x.0 < y.0 => {
-                only_a.push(x);
-                i += 1;
-            }
-            (Some(x), None) => {
-                only_a.push(x);
-                i += 1;
-            }
-            (_, Some(y)) => {
-                only_b.push(y);
-                j += 1;
-            }
-            (None, None) => break,
         }
     }
     let in_a: HashSet<_> = only_a.iter().map(|t| key(&t.1)).collect();
@@ -164,6 +227,109 @@ fn boxes_meet(a: &[f64; 4], b: &[f64; 4]) -> bool {
     a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
 }
 
+impl Grid {
+    /// The grid of `triangles` (in triangle-index order, with their vertex indices `verts`) over
+    /// `region`: about one cell per triangle, at most [`MAX_CELLS`].
+    fn build(triangles: Vec<Indexed>, verts: Vec<[usize; 3]>, region: &Region) -> Grid {
+        use rayon::prelude::*;
+        let size = region.size();
+        let area = (size.x * size.y).max(f64::MIN_POSITIVE);
+        let cells = triangles.len().clamp(1, MAX_CELLS) as f64;
+        let mut cell = (area / cells).sqrt();
+        if !(cell.is_finite() && cell > 0.0) {
+            cell = size.x.max(size.y).max(1.0);
+        }
+        let nx = ((size.x / cell).ceil() as usize).clamp(1, MAX_CELLS);
+        let ny = ((size.y / cell).ceil() as usize).clamp(1, (MAX_CELLS / nx).max(1));
+        // Cells may be wider than `cell` after the clamps: recompute from the counts.
+        let cell = (size.x / nx as f64).max(size.y / ny as f64).max(f64::MIN_POSITIVE);
+        let mut grid =
+            Grid { min: region.min, cell, nx, ny, offsets: vec![0; nx * ny + 1], items: Vec::new(), first_cell: Vec::new(), triangles, verts };
+        let ranges: Vec<(usize, usize, usize, usize)> = if grid.triangles.len() >= 4096 {
+            grid.triangles.par_iter().map(|(_, _, b)| grid.cell_range(b)).collect()
+        } else {
+            grid.triangles.iter().map(|(_, _, b)| grid.cell_range(b)).collect()
+        };
+        grid.first_cell = ranges.iter().map(|&(x0, y0, _, _)| (x0 as u32, y0 as u32)).collect();
+        // Two passes: count, then fill (CSR).
+        let mut counts = vec![0u32; nx * ny];
+        for &(x0, y0, x1, y1) in &ranges {
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    counts[y * nx + x] += 1;
+                }
+            }
+        }
+        let mut acc = 0u32;
+        for (c, &n) in counts.iter().enumerate() {
+            grid.offsets[c] = acc;
+            acc += n;
+        }
+        grid.offsets[nx * ny] = acc;
+        grid.items = vec![0; acc as usize];
+        let mut fill: Vec<u32> = grid.offsets[..nx * ny].to_vec();
+        for (i, &(x0, y0, x1, y1)) in ranges.iter().enumerate() {
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    let c = y * nx + x;
+                    grid.items[fill[c] as usize] = i as u32;
+                    fill[c] += 1;
+                }
+            }
+        }
+        grid
+    }
+
+    /// The cells `(x0, y0, x1, y1)` a box `[x0, y0, x1, y1]` overlaps, clamped to the grid.
+    #[inline]
+    fn cell_range(&self, b: &[f64; 4]) -> (usize, usize, usize, usize) {
+        // Clamped at 0 before the conversion, the truncation of `as` is the floor (and NaN
+        // converts to 0): no call to `floor`, which the index build and every keep-out query
+        // made four times.
+        let ix = |x: f64| (((x - self.min.x) / self.cell).max(0.0) as usize).min(self.nx - 1);
+        let iy = |y: f64| (((y - self.min.y) / self.cell).max(0.0) as usize).min(self.ny - 1);
+        (ix(b[0]), iy(b[1]), ix(b[2]), iy(b[3]))
+    }
+
+    /// Calls `f` with the vertices of every triangle here whose box meets `b`, that is not in
+    /// `allowed` nor marked in `gone` (bits per entry; empty: none) and that the shape may
+    /// meet, once each, until `f` returns false: then false.
+    #[inline]
+    fn visit(&self, b: &[f64; 4], shape: &Shape, allowed: &[usize], gone: &[u64], mut f: impl FnMut(&[Vec2; 3]) -> bool) -> bool {
+        if self.triangles.is_empty() {
+            return true;
+        }
+        let (x0, y0, x1, y1) = self.cell_range(b);
+        // Cells visited in order; a triangle in several cells is counted once (by its first cell
+        // within the range).
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let c = y * self.nx + x;
+                for &i in &self.items[self.offsets[c] as usize..self.offsets[c + 1] as usize] {
+                    let (cx0, cy0) = self.first_cell[i as usize];
+                    if (cx0 as usize).max(x0) != x || (cy0 as usize).max(y0) != y {
+                        continue; // Counted in an earlier cell of this range.
+                    }
+                    let (t, v, tb) = &self.triangles[i as usize];
+                    if !boxes_meet(b, tb) || allowed.binary_search(t).is_ok() {
+                        continue;
+                    }
+                    if !gone.is_empty() && gone[i as usize / 64] >> (i % 64) & 1 == 1 {
+                        continue;
+                    }
+                    if !may_meet(shape, v) {
+                        continue;
+                    }
+                    if !f(v) {
+                        return false;
+                    }
+                }
+            }
+        }
+        true
+    }
+}
+
 impl NoFlyIndex {
     /// Index the triangles of `tri` flagged in `no_fly` (one flag per triangle), in `region`.
     pub fn new(tri: &Triangulation, no_fly: &[bool], region: &Region) -> NoFlyIndex {
@@ -177,103 +343,114 @@ impl NoFlyIndex {
         use rayon::prelude::*;
         let ids: Vec<usize> = no_fly.par_iter().enumerate().filter(|&(_, &f)| f).map(|(t, _)| t).collect();
         let verts: Vec<[usize; 3]> = ids.par_iter().map(|&t| tri.triangle(t)).collect();
-        // Where `previous` holds the same triangle (both in index order; `u32::MAX`: nowhere).
-        let mut known: Vec<u32> = vec![u32::MAX; ids.len()];
-        if let Some(p) = previous {
-            let mut j = 0;
-            for (k, &t) in ids.iter().enumerate() {
-                while j < p.triangles.len() && p.triangles[j].0 < t {
-                    j += 1;
-                }
-                if j < p.triangles.len() && p.triangles[j].0 == t && p.verts[j] == verts[k] {
-                    known[k] = j as u32;
-                }
+        // Where `previous` holds the same triangle (both in index order; `None`: nowhere).
+        let old: Vec<(&Indexed, &[usize; 3])> = previous.map(NoFlyIndex::live_with_verts).unwrap_or_default();
+        let mut known: Vec<Option<&Indexed>> = vec![None; ids.len()];
+        let mut j = 0;
+        for (k, &t) in ids.iter().enumerate() {
+            while j < old.len() && old[j].0.0 < t {
+                j += 1;
+            }
+            if j < old.len() && old[j].0.0 == t && *old[j].1 == verts[k] {
+                known[k] = Some(old[j].0);
             }
         }
-        let triangles: Vec<(usize, [Vec2; 3], [f64; 4])> = ids
+        let triangles: Vec<Indexed> = ids
             .par_iter()
             .zip(known.par_iter())
-            .map(|(&t, &j)| match previous.filter(|_| j != u32::MAX) {
-                Some(p) => p.triangles[j as usize],
+            .map(|(&t, &k)| match k {
+                Some(e) => *e,
                 None => {
                     let v = canonical(tri.triangle_positions(t));
                     (t, v, triangle_box(&v))
                 }
             })
             .collect();
-        let size = region.size();
-        let area = (size.x * size.y).max(f64::MIN_POSITIVE);
-        let cells = triangles.len().clamp(1, MAX_CELLS) as f64;
-        let mut cell = (area / cells).sqrt();
-        if !(cell.is_finite() && cell > 0.0) {
-            cell = size.x.max(size.y).max(1.0);
-        }
-        let nx = ((size.x / cell).ceil() as usize).clamp(1, MAX_CELLS);
-        let ny = ((size.y / cell).ceil() as usize).clamp(1, (MAX_CELLS / nx).max(1));
-        // Cells may be wider than `cell` after the clamps: recompute from the counts.
-        let cell = (size.x / nx as f64).max(size.y / ny as f64).max(f64::MIN_POSITIVE);
-        let mut index = NoFlyIndex {
-            min: region.min,
-            cell,
-            nx,
-            ny,
-            offsets: vec![0; nx * ny + 1],
-            items: Vec::new(),
-            first_cell: Vec::new(),
-            triangles,
-            verts,
+        NoFlyIndex {
+            base: std::sync::Arc::new(Grid::build(triangles, verts, region)),
+            gone: Vec::new(),
+            gone_count: 0,
+            extra: Grid::build(Vec::new(), Vec::new(), region),
             region: RectAirspace { min: region.min, max: region.max },
-        };
-        let ranges: Vec<(usize, usize, usize, usize)> = index.triangles.par_iter().map(|(_, _, b)| index.cell_range(b)).collect();
-        index.first_cell = ranges.iter().map(|&(x0, y0, _, _)| (x0 as u32, y0 as u32)).collect();
-        // Two passes: count, then fill (CSR).
-        let mut counts = vec![0u32; nx * ny];
-        for &(x0, y0, x1, y1) in &ranges {
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    counts[y * nx + x] += 1;
-                }
+        }
+    }
+
+    /// The index of `no_fly` over `tri` in `region`, from `previous`, an index of an earlier
+    /// state of the same triangulation in the same region, and `changed`: every triangle whose
+    /// flag or vertices may differ from that state (any order, repeats allowed; triangles new
+    /// since are among them). It shares `previous`'s base and costs the changes; when they
+    /// grow past [`PATCH_MAX`] or a quarter of the base it is a fresh build
+    /// ([`NoFlyIndex::with_previous`]). Either way the index of `no_fly`: queries answer what
+    /// [`NoFlyIndex::new`]'s would, bit for bit.
+    pub fn patched(tri: &Triangulation, no_fly: &[bool], region: &Region, previous: &NoFlyIndex, changed: &[usize]) -> NoFlyIndex {
+        let mut changed = changed.to_vec();
+        changed.sort_unstable();
+        changed.dedup();
+        let base = &previous.base.triangles;
+        let mut gone = previous.gone.clone();
+        gone.resize(base.len().div_ceil(64), 0);
+        let mut gone_count = previous.gone_count;
+        for &t in &changed {
+            if let Ok(i) = base.binary_search_by_key(&t, |e| e.0)
+                && gone[i / 64] >> (i % 64) & 1 == 0
+            {
+                gone[i / 64] |= 1 << (i % 64);
+                gone_count += 1;
             }
         }
-        let mut acc = 0u32;
-        for (c, &n) in counts.iter().enumerate() {
-            index.offsets[c] = acc;
-            acc += n;
+        let is_changed = |t: usize| changed.binary_search(&t).is_ok();
+        let kept = previous.extra.triangles.iter().zip(&previous.extra.verts).filter(|(e, _)| !is_changed(e.0));
+        let now: Vec<(Indexed, [usize; 3])> = changed
+            .iter()
+            .filter(|&&t| no_fly.get(t).copied().unwrap_or(false))
+            .map(|&t| {
+                let v = canonical(tri.triangle_positions(t));
+                ((t, v, triangle_box(&v)), tri.triangle(t))
+            })
+            .collect();
+        let mut extra: Vec<(Indexed, [usize; 3])> = kept.map(|(e, v)| (*e, *v)).chain(now).collect();
+        if extra.len() + gone_count > (base.len() / 4).clamp(16, PATCH_MAX) {
+            return NoFlyIndex::with_previous(tri, no_fly, region, Some(previous));
         }
-        index.offsets[nx * ny] = acc;
-        index.items = vec![0; acc as usize];
-        let mut fill: Vec<u32> = index.offsets[..nx * ny].to_vec();
-        for (i, &(x0, y0, x1, y1)) in ranges.iter().enumerate() {
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    let c = y * nx + x;
-                    index.items[fill[c] as usize] = i as u32;
-                    fill[c] += 1;
-                }
+        extra.sort_unstable_by_key(|(e, _)| e.0);
+        let (triangles, verts) = extra.into_iter().unzip();
+        NoFlyIndex {
+            base: previous.base.clone(),
+            gone: if gone_count == 0 { Vec::new() } else { gone },
+            gone_count,
+            extra: Grid::build(triangles, verts, region),
+            region: RectAirspace { min: region.min, max: region.max },
+        }
+    }
+
+    /// Whether entry `i` of the base is gone.
+    fn is_gone(&self, i: usize) -> bool {
+        !self.gone.is_empty() && self.gone[i / 64] >> (i % 64) & 1 == 1
+    }
+
+    /// The indexed triangles with their vertex indices, in triangle-index order.
+    fn live_with_verts(&self) -> Vec<(&Indexed, &[usize; 3])> {
+        let base = self.base.triangles.iter().zip(&self.base.verts).enumerate().filter(|(i, _)| !self.is_gone(*i)).map(|(_, e)| e);
+        let mut out: Vec<(&Indexed, &[usize; 3])> = Vec::with_capacity(self.len());
+        let mut extra = self.extra.triangles.iter().zip(&self.extra.verts).peekable();
+        for e in base {
+            while let Some(x) = extra.next_if(|x| x.0.0 < e.0.0) {
+                out.push(x);
             }
+            out.push(e);
         }
-        index
+        out.extend(extra);
+        out
     }
 
     /// Number of no-fly triangles indexed.
     pub fn len(&self) -> usize {
-        self.triangles.len()
+        self.base.triangles.len() - self.gone_count + self.extra.triangles.len()
     }
 
     /// Whether no triangle is no-fly.
     pub fn is_empty(&self) -> bool {
-        self.triangles.is_empty()
-    }
-
-    /// The cells `(x0, y0, x1, y1)` a box `[x0, y0, x1, y1]` overlaps, clamped to the grid.
-    #[inline]
-    fn cell_range(&self, b: &[f64; 4]) -> (usize, usize, usize, usize) {
-        // Clamped at 0 before the conversion, the truncation of `as` is the floor (and NaN
-        // converts to 0): no call to `floor`, which the index build and every keep-out query
-        // made four times.
-        let ix = |x: f64| (((x - self.min.x) / self.cell).max(0.0) as usize).min(self.nx - 1);
-        let iy = |y: f64| (((y - self.min.y) / self.cell).max(0.0) as usize).min(self.ny - 1);
-        (ix(b[0]), iy(b[1]), ix(b[2]), iy(b[3]))
+        self.len() == 0
     }
 
     /// Length (m) of `piece` inside no-fly triangles other than those in `allowed` (sorted
@@ -291,54 +468,39 @@ impl NoFlyIndex {
     /// `s` passes `limit` deflated ([`PARTIAL_DEFLATION`]: `(base + s) · PARTIAL_DEFLATION >
     /// limit`): `(length, true)`, or `(s, false)`.
     pub fn no_fly_length_until(&self, piece: &Piece, b: &[f64; 4], allowed: &[usize], base: f64, limit: f64) -> (f64, bool) {
-        if self.triangles.is_empty() || piece.length == 0.0 {
+        if self.is_empty() || piece.length == 0.0 {
             return (0.0, true);
         }
-        let b = *b;
-        let (x0, y0, x1, y1) = self.cell_range(&b);
         let shape = Shape::of(piece);
-        // Cells visited in order; a triangle in several cells is counted once (by its first cell
-        // within the range).
         // The complete length is summed in increasing order of the terms, not in the order the
-        // grid yields them: it then depends on the set of triangles the piece meets, not on the
-        // grid (whose cells follow the number of triangles) or the triangles' numbering, so a
-        // leg kept from an earlier decision keeps its length when no triangle it meets changed
-        // (`trajectory::LegMemo`).
+        // grids yield them: it then depends on the set of triangles the piece meets, not on the
+        // grids (whose cells follow the number of triangles), on which of them holds a triangle
+        // or on the triangles' numbering, so a leg kept from an earlier decision keeps its
+        // length when no triangle it meets changed (`trajectory::LegMemo`).
         let mut terms = [0.0f64; 16];
         let mut n = 0usize;
         let mut more: Vec<f64> = Vec::new();
         let mut total = 0.0;
-        for y in y0..=y1 {
-            for x in x0..=x1 {
-                let c = y * self.nx + x;
-                for &i in &self.items[self.offsets[c] as usize..self.offsets[c + 1] as usize] {
-                    let (cx0, cy0) = self.first_cell[i as usize];
-                    if (cx0 as usize).max(x0) != x || (cy0 as usize).max(y0) != y {
-                        continue; // Counted in an earlier cell of this range.
-                    }
-                    let (t, v, tb) = &self.triangles[i as usize];
-                    if !boxes_meet(&b, tb) || allowed.binary_search(t).is_ok() {
-                        continue;
-                    }
-                    if !may_meet(&shape, v) {
-                        continue;
-                    }
-                    let inside = piece.length_inside_triangle(v[0], v[1], v[2]);
-                    if inside == 0.0 {
-                        continue;
-                    }
-                    total += inside;
-                    if (base + total) * PARTIAL_DEFLATION > limit {
-                        return (total, false);
-                    }
-                    if n < terms.len() {
-                        terms[n] = inside;
-                        n += 1;
-                    } else {
-                        more.push(inside);
-                    }
-                }
+        let mut add = |v: &[Vec2; 3]| {
+            let inside = piece.length_inside_triangle(v[0], v[1], v[2]);
+            if inside == 0.0 {
+                return true;
             }
+            total += inside;
+            if (base + total) * PARTIAL_DEFLATION > limit {
+                return false;
+            }
+            if n < terms.len() {
+                terms[n] = inside;
+                n += 1;
+            } else {
+                more.push(inside);
+            }
+            true
+        };
+        let whole = self.base.visit(b, &shape, allowed, &self.gone, &mut add) && self.extra.visit(b, &shape, allowed, &[], &mut add);
+        if !whole {
+            return (total, false);
         }
         if n <= 1 {
             return (total, true);
@@ -514,6 +676,61 @@ mod tests {
             let fast = index.no_fly_length(&p, &allowed);
             assert!((brute - fast).abs() <= 1e-6 * (1.0 + brute), "{brute} vs {fast}");
         }
+    }
+
+    /// An index patched after insertions and flag changes, over many rounds, answers what a
+    /// fresh index of the same flags answers, bit for bit, holds the same triangles, and its
+    /// difference from the previous index (shared base) is the fresh one's (merged lists).
+    #[test]
+    fn patched_index_is_the_fresh_index() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let region = Region { min: Vec2::new(0.0, 0.0), max: Vec2::new(4000.0, 3000.0) };
+        let (mut tri, mut no_fly, mut index) = random_index(&mut rng, 4000.0, 3000.0, 300, 0.3);
+        let (mut patched_rounds, mut rebuilt_rounds) = (0, 0);
+        for round in 0..40 {
+            let before: Vec<[usize; 3]> = (0..tri.num_triangles()).map(|t| tri.triangle(t)).collect();
+            for _ in 0..rng.random_range(0..4) {
+                let p = Vec2::new(rng.random_range(1.0..3999.0), rng.random_range(1.0..2999.0));
+                tri.insert_threat(p).unwrap();
+            }
+            no_fly.resize(tri.num_triangles(), false);
+            let mut changed: Vec<usize> =
+                (0..tri.num_triangles()).filter(|&t| before.get(t) != Some(&tri.triangle(t))).collect();
+            for t in changed.clone() {
+                no_fly[t] = rng.random_bool(0.3);
+            }
+            // Flips far from the insertions, and repeats in the list.
+            for _ in 0..rng.random_range(0..(if round % 10 == 9 { 2000 } else { 20 })) {
+                let t = rng.random_range(0..tri.num_triangles());
+                no_fly[t] = !no_fly[t];
+                changed.push(t);
+            }
+            if !changed.is_empty() {
+                changed.push(changed[0]);
+            }
+            let patched = NoFlyIndex::patched(&tri, &no_fly, &region, &index, &changed);
+            let fresh = NoFlyIndex::new(&tri, &no_fly, &region);
+            if std::sync::Arc::ptr_eq(&patched.base, &index.base) { patched_rounds += 1 } else { rebuilt_rounds += 1 }
+            let live = |i: &NoFlyIndex| i.live_with_verts().iter().map(|(e, v)| (e.0, triangle_bits(&e.1), **v)).collect::<Vec<_>>();
+            assert_eq!(live(&patched), live(&fresh), "round {round}");
+            assert_eq!(patched.len(), fresh.len());
+            let sorted = |mut v: Vec<[f64; 4]>| {
+                v.sort_unstable_by_key(|b| b.map(f64::to_bits));
+                v
+            };
+            assert_eq!(sorted(changed_boxes(&index, &patched)), sorted(changed_boxes(&index, &fresh)), "round {round}");
+            for _ in 0..40 {
+                let start = Pose::new(Vec2::new(rng.random_range(-300.0..4300.0), rng.random_range(-300.0..3300.0)), rng.random_range(-3.0..3.0));
+                let curvature = if rng.random_bool(0.3) { 0.0 } else { rng.random_range(-0.01..0.01) };
+                let p = Piece::new(start, rng.random_range(0.0..2500.0), curvature, Construction::Dubins(DubinsWord::Lsl));
+                let allowed: Vec<usize> = (0..tri.num_triangles()).filter(|_| rng.random_bool(0.02)).collect();
+                let (a, b) = (patched.no_fly_length(&p, &allowed), fresh.no_fly_length(&p, &allowed));
+                assert_eq!(a.to_bits(), b.to_bits(), "round {round}: {a} vs {b}");
+            }
+            index = patched;
+        }
+        assert!(patched_rounds >= 10 && rebuilt_rounds >= 1, "{patched_rounds} patched, {rebuilt_rounds} rebuilt");
     }
 
     /// A keep-out length with a limit is the full one, bit for bit, or a partial sum past the

@@ -117,6 +117,9 @@ pub struct LiveGraph {
     /// The no-fly index of the trajectories, with the update count it indexed: kept by the
     /// decisions until the next insertion.
     no_fly_index: crate::airspace::KeptNoFlyIndex<u32>,
+    /// Triangles whose no-fly flag or vertices may have changed since the state `no_fly_index`
+    /// keeps: the next index is that one patched ([`crate::airspace::NoFlyIndex::patched`]).
+    no_fly_changed: Vec<usize>,
     /// Reference distances, one per target position.
     refs: Vec<Reference>,
     /// The UAVs' corridor legs, shared with the planner of the same simulation
@@ -213,6 +216,7 @@ impl LiveGraph {
             tri_pair_max: vec![0.0; n_t],
             stamp: 0,
             no_fly_index: Default::default(),
+            no_fly_changed: Vec::new(),
             refs: Vec::new(),
             route_memos: None,
         };
@@ -369,6 +373,7 @@ impl LiveGraph {
         for t in tris {
             let verts = tri.triangle(t).map(|v| v as u32);
             if !(t < old_t && verts == self.tri_verts[t]) {
+                self.no_fly_changed.push(t);
                 self.tri_verts[t] = verts;
                 self.tri_centroid[t] = tri.centroid(t);
                 if no_fly {
@@ -389,6 +394,7 @@ impl LiveGraph {
                 self.tri_bound[t] = d.bound;
                 self.tri_no_fly[t] = d.exceeds;
             }
+            self.no_fly_changed.extend_from_slice(&fresh_t);
         }
     }
 
@@ -540,7 +546,9 @@ impl LiveGraph {
 
         // Trajectories first (the decision), then their report figures (quality, keep-out).
         let clock = Instant::now();
-        let no_fly_index = self.no_fly_index.get(self.stamp, tri, &self.tri_no_fly, &scenario.region);
+        let no_fly_index =
+            self.no_fly_index.get_patched(self.stamp, tri, &self.tri_no_fly, &scenario.region, Some(&self.no_fly_changed));
+        self.no_fly_changed.clear();
         let no_fly_index = &no_fly_index;
         let memos = self.route_memos.as_deref();
         let no_fly = &self.tri_no_fly;
