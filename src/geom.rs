@@ -273,7 +273,7 @@ pub fn incircle(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> f64 {
 /// [`hilbert_key`]), ties by index, so the order is deterministic; non-finite points last, in
 /// input order. Nearby points end up near each other in the order (the field's groups of
 /// queries, the graph's node numbering).
-pub fn curve_order(points: &[Vec2], key: impl Fn(u32, u32) -> u64) -> Vec<u32> {
+pub fn curve_order(points: &[Vec2], key: impl Fn(u32, u32) -> u64 + Sync) -> Vec<u32> {
     use rayon::prelude::*;
     let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
     for p in points.iter().filter(|p| p.is_finite()) {
@@ -285,7 +285,8 @@ pub fn curve_order(points: &[Vec2], key: impl Fn(u32, u32) -> u64) -> Vec<u32> {
     let sx = if x1 > x0 { 65535.0 / (x1 - x0) } else { 0.0 };
     let sy = if y1 > y0 { 65535.0 / (y1 - y0) } else { 0.0 };
     let mut keyed: Vec<(u64, u32)> = points
-        .iter()
+        .par_iter()
+        .with_min_len(4096)
         .enumerate()
         .map(|(i, p)| {
             // Both keys stay below u64::MAX (32 bits), so the non-finite points sort last.

@@ -233,72 +233,92 @@ impl Graph {
     /// The part of a graph that does not depend on its starts and targets ([`FieldValues`]),
     /// with room left for `extra` more nodes and their edges; and the seconds spent in the field.
     fn midpoint_layout(tri: &Triangulation, field: &ThreatField, params: &GraphParams, extra: usize) -> (FieldValues, f64) {
-        let mut field_s = 0.0;
-        // Eligible midpoints.
+        use rayon::prelude::*;
+        // Eligible midpoints, in edge order.
         let n_edges = tri.num_edges();
+        let mids: Vec<Option<Vec2>> = (0..n_edges)
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|e| {
+                let [u, v] = tri.edge(e);
+                let (pu, pv) = (tri.vertex(u), tri.vertex(v));
+                let eligible = (!tri.is_threat_vertex(u) && !tri.is_threat_vertex(v))
+                    || 0.5 * pu.dist(pv) >= params.safe_distance;
+                eligible.then(|| pu.midpoint(pv))
+            })
+            .collect();
         let mut edge_node = vec![NONE; n_edges];
-        let mut positions = Vec::with_capacity(n_edges + extra);
+        let mut in_edge_order = Vec::with_capacity(n_edges);
         let mut midpoint_edge = Vec::with_capacity(n_edges);
-        for (e, slot) in edge_node.iter_mut().enumerate() {
-            let [u, v] = tri.edge(e);
-            let (pu, pv) = (tri.vertex(u), tri.vertex(v));
-            let eligible = (!tri.is_threat_vertex(u) && !tri.is_threat_vertex(v))
-                || 0.5 * pu.dist(pv) >= params.safe_distance;
-            if eligible {
-                *slot = positions.len() as u32;
-                positions.push(pu.midpoint(pv));
+        for (e, m) in mids.iter().enumerate() {
+            if let Some(m) = *m {
+                in_edge_order.push(m);
                 midpoint_edge.push(e as u32);
             }
         }
-        // Midpoints numbered along a Hilbert curve, so that a search's frontier touches nearby
-        // memory (the searches are bound by memory latency). `order[k]`: the k-th midpoint's
-        // rank in edge order.
-        let order = crate::geom::curve_order(&positions, crate::geom::hilbert_key);
-        let in_edge_order = std::mem::take(&mut positions);
-        positions = Vec::with_capacity(in_edge_order.len() + extra);
+        drop(mids);
+        let n_mid = in_edge_order.len();
+        let n_tri = tri.num_triangles();
+
+        // Two sides at once, each parallel inside: the midpoints' Hilbert order and threat costs,
+        // and the centroids' no-fly decisions. The serial parts of either (the order's keys and
+        // permutations, the centroids) then run beside the other's field evaluations instead of
+        // leaving a core idle; every value is the same as one after the other.
+        let clock = std::time::Instant::now();
+        let ((order, midpoint_j, order_s), (no_fly, centroid_bound)) = rayon::join(
+            || {
+                // Midpoints numbered along a Hilbert curve, so that a search's frontier touches
+                // nearby memory (the searches are bound by memory latency). `order[k]`: the k-th
+                // midpoint's rank in edge order.
+                let order = crate::geom::curve_order(&in_edge_order, crate::geom::hilbert_key);
+                let order_s = clock.elapsed().as_secs_f64();
+                // In edge order (the batch's order decides its groups, so its last bits).
+                let mut j_edge = vec![0.0; n_mid];
+                field.costs(&in_edge_order, &mut j_edge);
+                let midpoint_j: Vec<f64> = order.iter().map(|&o| j_edge[o as usize]).collect();
+                (order, midpoint_j, order_s)
+            },
+            || {
+                if params.no_fly_radius > 0.0 {
+                    let centroids: Vec<Vec2> = (0..n_tri).into_par_iter().with_min_len(4096).map(|t| tri.centroid(t)).collect();
+                    // Only `J > threshold` matters here: a certified decision, exact (that of
+                    // the direct sum), and much cheaper than the value to 1e-6.
+                    let threshold = params.no_fly_threshold();
+                    let mut decided = vec![Exceedance::default(); n_tri];
+                    field.exceedance_batch(&centroids, threshold, &mut decided);
+                    (decided.iter().map(|d| d.exceeds).collect(), decided.iter().map(|d| d.bound).collect())
+                } else {
+                    (vec![false; n_tri], Vec::new())
+                }
+            },
+        );
+        let mut positions = Vec::with_capacity(n_mid + extra);
         positions.extend(order.iter().map(|&k| in_edge_order[k as usize]));
+        drop(in_edge_order);
         let midpoint_edge: Vec<u32> = order.iter().map(|&k| midpoint_edge[k as usize]).collect();
         for (k, &e) in midpoint_edge.iter().enumerate() {
             edge_node[e as usize] = k as u32;
         }
-        let n_mid = positions.len();
+        // The field's share of this stage: both sides but the midpoints' order.
+        let field_s = (clock.elapsed().as_secs_f64() - order_s).max(0.0);
 
-        // Threat costs at midpoints and, for no-fly flags, at centroids.
-        let n_tri = tri.num_triangles();
-        let clock = std::time::Instant::now();
-        // In edge order (the batch's order decides its groups, so its last bits).
-        let mut j_edge = vec![0.0; n_mid];
-        field.costs(&in_edge_order, &mut j_edge);
-        let midpoint_j: Vec<f64> = order.iter().map(|&o| j_edge[o as usize]).collect();
-        field_s += clock.elapsed().as_secs_f64();
-        drop(in_edge_order);
-        let (no_fly, centroid_bound) = if params.no_fly_radius > 0.0 {
-            let centroids: Vec<Vec2> = (0..n_tri).map(|t| tri.centroid(t)).collect();
-            // Only `J > threshold` matters here: a certified decision, exact (that of the
-            // direct sum), and much cheaper than the value to 1e-6.
-            let threshold = params.no_fly_threshold();
-            let mut decided = vec![Exceedance::default(); n_tri];
-            let clock = std::time::Instant::now();
-            field.exceedance_batch(&centroids, threshold, &mut decided);
-            field_s += clock.elapsed().as_secs_f64();
-            (decided.iter().map(|d| d.exceeds).collect(), decided.iter().map(|d| d.bound).collect())
-        } else {
-            (vec![false; n_tri], Vec::new())
-        };
-
-        // Midpoint-to-midpoint edges: (a, b) with a < b, lengths now, weights once L_max is known.
-        let mut edges: Vec<Edge> = Vec::with_capacity(3 * n_tri + 8 * extra);
-        for t in 0..n_tri {
-            if no_fly[t] {
-                continue;
-            }
-            let m = tri.triangle_edges(t).map(|e| edge_node[e]);
-            for (i, j) in [(0, 1), (0, 2), (1, 2)] {
-                if m[i] != NONE && m[j] != NONE {
-                    edges.push(Edge::unweighted(m[i].min(m[j]), m[i].max(m[j]), &positions));
-                }
-            }
-        }
+        // Midpoint-to-midpoint edges: (a, b) with a < b, lengths now, weights once L_max is
+        // known. Per triangle in order (a parallel collect keeps it).
+        let positions_ref = &positions;
+        let edge_node_ref = &edge_node;
+        let no_fly_ref = &no_fly;
+        let mut edges: Vec<Edge> = (0..n_tri)
+            .into_par_iter()
+            .with_min_len(4096)
+            .flat_map_iter(|t| {
+                let m = if no_fly_ref[t] { [NONE; 3] } else { tri.triangle_edges(t).map(|e| edge_node_ref[e]) };
+                [(0, 1), (0, 2), (1, 2)]
+                    .into_iter()
+                    .filter(move |&(i, j)| m[i] != NONE && m[j] != NONE)
+                    .map(move |(i, j)| Edge::unweighted(m[i].min(m[j]), m[i].max(m[j]), positions_ref))
+            })
+            .collect();
+        edges.reserve(8 * extra);
         let key = FieldKey::of(tri, field, params);
         let values = FieldValues {
             key,
