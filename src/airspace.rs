@@ -28,6 +28,12 @@ const PATCH_MAX: usize = 4096;
 /// A no-fly triangle as indexed: its triangle index, vertices ([`canonical`]) and box.
 type Indexed = (usize, [Vec2; 3], [f64; 4]);
 
+/// Bit `i` of `bits` (64 a word; past the end: unset).
+#[inline(always)]
+fn bit(bits: &[u64], i: usize) -> bool {
+    bits.get(i / 64).is_some_and(|w| w >> (i % 64) & 1 == 1)
+}
+
 /// The no-fly triangles of one decision, bucketed in a uniform grid.
 ///
 /// After a pop-up only the triangles around it change, so an index is a shared `base` grid
@@ -245,11 +251,8 @@ impl Grid {
         let cell = (size.x / nx as f64).max(size.y / ny as f64).max(f64::MIN_POSITIVE);
         let mut grid =
             Grid { min: region.min, cell, nx, ny, offsets: vec![0; nx * ny + 1], items: Vec::new(), first_cell: Vec::new(), triangles, verts };
-        let ranges: Vec<(usize, usize, usize, usize)> = if grid.triangles.len() >= 4096 {
-            grid.triangles.par_iter().map(|(_, _, b)| grid.cell_range(b)).collect()
-        } else {
-            grid.triangles.iter().map(|(_, _, b)| grid.cell_range(b)).collect()
-        };
+        let ranges: Vec<(usize, usize, usize, usize)> =
+            grid.triangles.par_iter().with_min_len(4096).map(|(_, _, b)| grid.cell_range(b)).collect();
         grid.first_cell = ranges.iter().map(|&(x0, y0, _, _)| (x0 as u32, y0 as u32)).collect();
         // Two passes: count, then fill (CSR).
         let mut counts = vec![0u32; nx * ny];
@@ -314,7 +317,7 @@ impl Grid {
                     if !boxes_meet(b, tb) || allowed.binary_search(t).is_ok() {
                         continue;
                     }
-                    if !gone.is_empty() && gone[i as usize / 64] >> (i % 64) & 1 == 1 {
+                    if bit(gone, i as usize) {
                         continue;
                     }
                     if !may_meet(shape, v) {
@@ -392,7 +395,7 @@ impl NoFlyIndex {
         let mut gone_count = previous.gone_count;
         for &t in &changed {
             if let Ok(i) = base.binary_search_by_key(&t, |e| e.0)
-                && gone[i / 64] >> (i % 64) & 1 == 0
+                && !bit(&gone, i)
             {
                 gone[i / 64] |= 1 << (i % 64);
                 gone_count += 1;
@@ -423,14 +426,9 @@ impl NoFlyIndex {
         }
     }
 
-    /// Whether entry `i` of the base is gone.
-    fn is_gone(&self, i: usize) -> bool {
-        !self.gone.is_empty() && self.gone[i / 64] >> (i % 64) & 1 == 1
-    }
-
     /// The indexed triangles with their vertex indices, in triangle-index order.
     fn live_with_verts(&self) -> Vec<(&Indexed, &[usize; 3])> {
-        let base = self.base.triangles.iter().zip(&self.base.verts).enumerate().filter(|(i, _)| !self.is_gone(*i)).map(|(_, e)| e);
+        let base = self.base.triangles.iter().zip(&self.base.verts).enumerate().filter(|(i, _)| !bit(&self.gone, *i)).map(|(_, e)| e);
         let mut out: Vec<(&Indexed, &[usize; 3])> = Vec::with_capacity(self.len());
         let mut extra = self.extra.triangles.iter().zip(&self.extra.verts).peekable();
         for e in base {
