@@ -465,7 +465,6 @@ impl Builder<'_> {
             );
             memo::Entry {
                 key,
-                hash,
                 length: seg.length(),
                 seg,
                 tested: None,

@@ -35,11 +35,16 @@ pub(super) fn key(a: Pose, b: End, target: Vec2, r_min: f64, windows: u64) -> (u
         End::Target => (1, [target.x.to_bits(), target.y.to_bits(), 0]),
     };
     let key = [a.position.x.to_bits(), a.position.y.to_bits(), a.heading.to_bits(), tag ^ (r_min.to_bits() << 1), b[0], b[1], b[2], windows];
+    (hash(&key), key)
+}
+
+/// The hash of a [`Key`] (its slot in [`LegMemo::slots`]).
+pub(super) fn hash(key: &Key) -> u64 {
     let mut f = KeyHasher(0);
-    for w in key {
+    for &w in key {
         f.write_u64(w);
     }
-    (f.finish(), key)
+    f.finish()
 }
 
 /// Hashes of the runs of a construction's windows, each in O(1) (a leg may skip hundreds of
@@ -96,8 +101,6 @@ impl WindowHashes {
 pub(super) struct Entry {
     /// The full key (the map is keyed by its hash).
     pub key: Key,
-    /// The key's hash (its slot in [`LegMemo::slots`]).
-    pub hash: u64,
     pub seg: Segment,
     /// The segment's length (m).
     pub length: f64,
@@ -190,7 +193,7 @@ impl LegMemo {
         let generation = self.generation;
         self.entries.retain(|e| e.used == generation);
         self.slots.clear();
-        self.slots.extend(self.entries.iter().enumerate().map(|(i, e)| (e.hash, i as u32)));
+        self.slots.extend(self.entries.iter().enumerate().map(|(i, e)| (hash(&e.key), i as u32)));
         self.windows = windows;
         // The crossing runs of the dropped legs are compacted away only once they are most of
         // the pool (a replan keeps most legs: copying the pool every time cost more).
