@@ -597,8 +597,9 @@ pub(crate) fn plan_files(plan: &MissionPlan, o: &FigureOptions) -> Vec<(String, 
 
 /// [`plan_files`] staged in `staging` as they are made, so that no core idles and no rendering
 /// thread waits on the disk: every thread of the pool takes the next job of one queue, and a
-/// thread of its own stages (writes and syncs) each file as it is made, plan.json part by part
-/// in order as the parts come ([`staging_jobs`]). The names staged, in [`plan_files`]'s order.
+/// thread of its own stages (writes, and with `--sync` syncs) each file as it is made,
+/// plan.json part by part in order as the parts come ([`staging_jobs`]). The names staged, in
+/// [`plan_files`]'s order.
 pub(crate) fn stage_plan_files(plan: &MissionPlan, o: &FigureOptions, staging: &export::Staging) -> std::io::Result<Vec<String>> {
     type Staged<'s> = std::thread::ScopedJoinHandle<'s, std::io::Result<()>>;
     let join = |h: Staged<'_>| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
