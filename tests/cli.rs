@@ -76,6 +76,24 @@ fn plan_json_and_sim_json_keep_their_structure() {
     insta::assert_json_snapshot!("sim_json_shape", shape(&sim));
 }
 
+/// A JSON output without its wall times (`timings`, `compute_s`, `report_s`), which vary.
+fn without_times(mut v: Value) -> Value {
+    fn walk(v: &mut Value) {
+        match v {
+            Value::Object(m) => {
+                m.remove("timings");
+                m.remove("compute_s");
+                m.remove("report_s");
+                m.values_mut().for_each(walk);
+            }
+            Value::Array(a) => a.iter_mut().for_each(walk),
+            _ => {}
+        }
+    }
+    walk(&mut v);
+    v
+}
+
 #[test]
 fn outputs_are_deterministic_apart_from_times() {
     let a = tempfile::tempdir().unwrap();
@@ -83,26 +101,27 @@ fn outputs_are_deterministic_apart_from_times() {
     for d in [&a, &b] {
         uavcoop().args(["mission", "--quiet", "--out"]).arg(d.path()).assert().success();
     }
-    let strip = |mut v: Value| {
-        fn walk(v: &mut Value) {
-            match v {
-                Value::Object(m) => {
-                    m.remove("timings");
-                    m.remove("compute_s");
-                    m.remove("report_s");
-                    m.values_mut().for_each(walk);
-                }
-                Value::Array(a) => a.iter_mut().for_each(walk),
-                _ => {}
-            }
-        }
-        walk(&mut v);
-        v
-    };
+    let strip = without_times;
     for f in ["plan.json", "sim.json"] {
         assert_eq!(strip(read_json(&a.path().join(f))), strip(read_json(&b.path().join(f))), "{f} differs");
     }
     assert_eq!(std::fs::read(a.path().join("tracks.csv")).unwrap(), std::fs::read(b.path().join("tracks.csv")).unwrap());
+}
+
+/// `mission` simulates from the plan it writes instead of planning t = 0 again: its sim.json
+/// and tracks are those of `simulate` (pop-ups replanned, targets reassigned).
+#[test]
+fn mission_simulates_what_simulate_does() {
+    let d = tempfile::tempdir().unwrap();
+    let file = d.path().join("s.toml");
+    uavcoop().args(["generate", "--uavs", "6", "--targets", "3", "--threats", "80", "--popups", "4", "--seed", "3", "--out"]).arg(&file).assert().success();
+    let (m, s) = (d.path().join("mission"), d.path().join("simulate"));
+    uavcoop().args(["mission", "--quiet"]).arg(&file).arg("--out").arg(&m).assert().success();
+    uavcoop().args(["simulate", "--quiet"]).arg(&file).arg("--out").arg(&s).assert().success();
+    let sim = read_json(&m.join("sim.json"));
+    assert!(sim["events"].as_array().unwrap().iter().any(|e| e["kind"] == "replan"), "the scenario replans");
+    assert_eq!(without_times(sim), without_times(read_json(&s.join("sim.json"))));
+    assert_eq!(std::fs::read(m.join("tracks.csv")).unwrap(), std::fs::read(s.join("tracks.csv")).unwrap());
 }
 
 #[test]

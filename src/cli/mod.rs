@@ -19,7 +19,7 @@ use uavcoop::decide::{Agent, MissionPlan, PlanOptions, Targeting, plan_mission_w
 use uavcoop::export::svg::{self, FigureOptions};
 use uavcoop::export::ground::ExportFormat;
 use uavcoop::export::{self, json};
-use uavcoop::sim::{DEFAULT_MAX_RECORD_THREATS, DEFAULT_MAX_SAMPLES, SimOptions, SimProgress, SimResult, simulate_with_progress};
+use uavcoop::sim::{DEFAULT_MAX_RECORD_THREATS, DEFAULT_MAX_SAMPLES, SimOptions, SimProgress, SimResult, simulate_planned_with_progress, simulate_with_progress};
 use uavcoop::scenario::{self, Format, Scenario, ScenarioError};
 
 #[derive(Parser, Debug)]
@@ -412,12 +412,15 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             progress.stage("planning");
             let opts = plan_options(solver, budget.pattern_budget);
             let plan = plan_mission_with(&s, &opts).map_err(decide_failure)?;
-            let sim = run_simulation(&s, &SimOptions {
+            // The simulation starts from this plan (its t = 0 decision, Eq. 3 with the same
+            // solver) instead of planning t = 0 again with its own pattern table.
+            let sim_opts = SimOptions {
                 solver,
                 max_samples: *max_samples,
                 max_record_threats: *max_record_threats,
                 ..SimOptions::default()
-            }, &progress)?;
+            };
+            let sim = run_simulation(&s, Some(plan.clone()), &sim_opts, &progress)?;
             warn(cli.quiet, sim.notes());
             progress.stage("rendering");
             let mut files = plan_files(&plan, &figures);
@@ -492,7 +495,7 @@ fn run(cli: &Cli) -> Result<(), Failure> {
             check_out_dir(out)?;
             let s = load(scenario.as_deref(), cli.quiet)?;
             let solver = Solver::from(*solver);
-            let sim = run_simulation(&s, &SimOptions {
+            let sim = run_simulation(&s, None, &SimOptions {
                 solver,
                 max_samples: *max_samples,
                 max_record_threats: *max_record_threats,
@@ -765,7 +768,9 @@ fn check_out_file(out: &Path) -> Result<(), Failure> {
 }
 
 /// The simulation, with its progress (simulated time, events, pop-ups) on the spinner.
-fn run_simulation(s: &Scenario, opts: &SimOptions, progress: &Progress) -> Result<SimResult, Failure> {
+/// Simulate `s`, from `initial` when given (its t = 0 plan with `opts`' solver and policy, see
+/// [`uavcoop::sim::simulate_planned`]), else planning t = 0 first.
+fn run_simulation(s: &Scenario, initial: Option<MissionPlan>, opts: &SimOptions, progress: &Progress) -> Result<SimResult, Failure> {
     progress.stage("simulating");
     let n_popups = s.popups.len();
     let mut show = |p: &SimProgress| {
@@ -776,7 +781,11 @@ fn run_simulation(s: &Scenario, opts: &SimOptions, progress: &Progress) -> Resul
             ));
         }
     };
-    simulate_with_progress(s, opts, &mut show).map_err(sim_failure)
+    match initial {
+        Some(plan) => simulate_planned_with_progress(s, plan, opts, &mut show),
+        None => simulate_with_progress(s, opts, &mut show),
+    }
+    .map_err(sim_failure)
 }
 
 fn print_written(out: &Path, files: &[(String, Vec<u8>)]) {

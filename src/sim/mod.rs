@@ -522,6 +522,17 @@ pub fn simulate_planned(scenario: &Scenario, initial: MissionPlan, opts: &SimOpt
     run_planned(scenario, initial, opts, &mut |_| {})
 }
 
+/// [`simulate_planned`], calling `progress` after every batch of simultaneous events (as
+/// [`simulate_with_progress`] does).
+pub fn simulate_planned_with_progress(
+    scenario: &Scenario,
+    initial: MissionPlan,
+    opts: &SimOptions,
+    progress: &mut dyn FnMut(&SimProgress),
+) -> Result<SimResult, SimError> {
+    run_planned(scenario, initial, opts, progress)
+}
+
 /// The mission from its t = 0 plan, with the scenario's own attrition draws.
 fn run_planned(
     scenario: &Scenario,
