@@ -101,9 +101,8 @@ fn outputs_are_deterministic_apart_from_times() {
     for d in [&a, &b] {
         uavcoop().args(["mission", "--quiet", "--out"]).arg(d.path()).assert().success();
     }
-    let strip = without_times;
     for f in ["plan.json", "sim.json"] {
-        assert_eq!(strip(read_json(&a.path().join(f))), strip(read_json(&b.path().join(f))), "{f} differs");
+        assert_eq!(without_times(read_json(&a.path().join(f))), without_times(read_json(&b.path().join(f))), "{f} differs");
     }
     assert_eq!(std::fs::read(a.path().join("tracks.csv")).unwrap(), std::fs::read(b.path().join("tracks.csv")).unwrap());
 }

@@ -767,8 +767,8 @@ fn check_out_file(out: &Path) -> Result<(), Failure> {
     }
 }
 
-/// The simulation, with its progress (simulated time, events, pop-ups) on the spinner.
-/// Simulate `s`, from `initial` when given (its t = 0 plan with `opts`' solver and policy, see
+/// The simulation of `s`, with its progress (simulated time, events, pop-ups) on the spinner:
+/// from `initial` when given (its t = 0 plan with `opts`' solver and policy, see
 /// [`uavcoop::sim::simulate_planned`]), else planning t = 0 first.
 fn run_simulation(s: &Scenario, initial: Option<MissionPlan>, opts: &SimOptions, progress: &Progress) -> Result<SimResult, Failure> {
     progress.stage("simulating");
